@@ -21,6 +21,12 @@ SpecPtr couplingSpec() {
       opt("quadrature", oneOf({"cell", "sample"}), "cell",
           "mIFEM force integral: per background cell with its one-point rule on the body's "
           "deposit (cell), or at the k^3 sample points (sample)"),
+      opt("artificial_stress", oneOf({"cancel", "exclude"}), "cancel",
+          "the background's own stress in the artificial domain: cancelled by the coupling "
+          "force as DESIGN §3 writes it (cancel), or, in the covered cells whose 6 face "
+          "neighbours are covered too, left out of the background's nodal forces, the coupler "
+          "adding only the body's stress there (exclude: light bodies with added mass, "
+          "docs/stability.md)"),
       opt("transport", oneOf({"ipc", "tcp"}), "ipc",
           "ZeroMQ transport: ipc:// in the run directory, or tcp:// on 127.0.0.1"),
       opt("port", integer(0, 65535), "0", "tcp port; 0 picks a free one"),
@@ -52,6 +58,7 @@ CouplingSpec couplingFrom(const YAML::Node& n) {
   c.subcycles          = n["subcycles"].as<int>();
   c.samples            = n["samples"].as<int>();
   c.quadrature         = n["quadrature"].as<std::string>();
+  c.artificial_stress  = n["artificial_stress"].as<std::string>();
   c.transport          = n["transport"].as<std::string>();
   c.port               = n["port"].as<int>();
   c.connect_timeout    = n["connect_timeout"].as<double>();

@@ -12,7 +12,9 @@ namespace {
 class Mifem final : public Method {
 public:
   explicit Mifem(const scene::Scene& s)
-      : k_(s.coupling->samples), cells_(s.coupling->quadrature == "cell") {}
+      : k_(s.coupling->samples),
+        cells_(s.coupling->quadrature == "cell"),
+        background_stress_(s.coupling->artificial_stress == "cancel") {}
   std::string name() const override { return "mifem"; }
   // stencil of the stress interpolation (1) + nearest-real search (4) + one cell of motion
   int margin() const override { return 6; }
@@ -31,7 +33,7 @@ public:
     deposit(bg, body, stats);
     WindowView w = bg.view();
     if (cells_) {
-      couplingForceCells(bg.geom, w, dt, v_shift);
+      couplingForceCells(bg.geom, w, dt, v_shift, background_stress_);
       return;
     }
     const double* v = v_.data();
@@ -41,7 +43,7 @@ public:
       v = vs_.data();
     }
     couplingForce(bg.geom, w, n_, x_.data(), w_.data(), v, a_.data(), rho_.data(), sig_.data(),
-                  dt, stats.counts);
+                  dt, stats.counts, background_stress_);
   }
 
 private:
@@ -91,6 +93,7 @@ private:
 
   int k_;
   bool cells_;
+  bool background_stress_;  ///< cancel the background's stress (artificial_stress: cancel)
   size_t n_ = 0;
   long sampled_ = -1, deposited_window_ = -1, deposited_sample_ = -1;
   double volume_ = 0, art_volume_ = 0;

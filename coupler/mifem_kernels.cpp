@@ -380,13 +380,34 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
   }
 }
 
-void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift) noexcept {
+namespace {
+/// artificial_stress: exclude — the fraction of cell (i, j, k)'s stress the background leaves
+/// out: its artificial fraction when it and its 6 face neighbours (those inside the window;
+/// outside the grid the background mirrors or copies the cell) are covered, else 0. The same
+/// rule as celeris-euler's Solver::scaleArtificialStress().
+inline double excludedFraction(const WindowView& w, long i, long j, long k) {
+  constexpr double kCovered = 1.0 - 1e-9;
+  const long c = i + w.nc[0] * (j + w.nc[1] * k);
+  if (w.fraction[c] < kCovered) return 0.0;
+  const long ii[3] = {i, j, k};
+  const long st[3] = {1, w.nc[0], w.nc[0] * w.nc[1]};
+  for (int d = 0; d < 3; ++d) {
+    if (ii[d] > 0 && w.fraction[c - st[d]] < kCovered) return 0.0;
+    if (ii[d] + 1 < w.nc[d] && w.fraction[c + st[d]] < kCovered) return 0.0;
+  }
+  return w.fraction[c];
+}
+}  // namespace
+
+void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift,
+                        bool background_stress) noexcept {
   const long nn = w.nodes();
   for (long i = 0; i < 3 * nn; ++i) w.node_force[i] = 0;
   for (long i = 0; i < nn; ++i) w.node_dmass[i] = 0;
   const double inv_dt = 1.0 / dt;
   // one-point rule at the centre of a box cell: N_i = 1/8, grad N_i = (+-1/(4 hx), ...)
   const double gx = 0.25 / g.h[0], gy = 0.25 / g.h[1], gz = 0.25 / g.h[2];
+  const double cell_volume = g.h[0] * g.h[1] * g.h[2];
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
   for (long k = 0; k < w.nc[2]; ++k) {
     for (long j = 0; j < w.nc[1]; ++j) {
@@ -408,7 +429,8 @@ void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_sh
           const double P = dep[kDepMomentum + d] + v_shift * Q[d];
           inertia[d] = 0.125 * ((P - ve[d] * M) * inv_dt - Q[d]);
         }
-        for (int m = 0; m < 6; ++m) ds[m] = va * w.cell_stress[6 * c + m] - dep[kDepStress + m];
+        const double vs = background_stress ? va : va - cell_volume * excludedFraction(w, i, j, k);
+        for (int m = 0; m < 6; ++m) ds[m] = vs * w.cell_stress[6 * c + m] - dep[kDepStress + m];
         const double dm = 0.125 * (M - va * w.cell_density[c]);
         // node a gets inertia + grad N_a . ds, grad N_a = (+-gx, +-gy, +-gz): the three columns
         // of ds (symmetric) times the gradient's components, as vectors (x y z, 0)
@@ -751,7 +773,8 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
 
 void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
                    const double* sw, const double* sv, const double* sa, const double* srho,
-                   const double* ssig, double dt, KernelCounts& counts) noexcept {
+                   const double* ssig, double dt, KernelCounts& counts,
+                   bool background_stress) noexcept {
   const long nn = w.nodes();
   for (long i = 0; i < 3 * nn; ++i) w.node_force[i] = 0;
   for (long i = 0; i < nn; ++i) w.node_dmass[i] = 0;
@@ -775,11 +798,18 @@ void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx
       for (int d = 0; d < 3; ++d) ve[d] += N[a] * w.node_velocity[3 * nd[a] + d];
     }
     const double rho = srho[q], wq = sw[q];
+    // artificial_stress: exclude: the background leaves out the stress of the covered cells
+    // inside the artificial domain itself
+    const double sa_weight =
+        background_stress || excludedFraction(w, cell[0] - w.lo[0], cell[1] - w.lo[1],
+                                              cell[2] - w.lo[2]) == 0.0
+            ? 1.0
+            : 0.0;
     double inertia[3], ds[6];
     for (int d = 0; d < 3; ++d) {
       inertia[d] = rho * ((sv[3 * q + d] - ve[d]) * inv_dt - sa[3 * q + d]);
     }
-    for (int m = 0; m < 6; ++m) ds[m] = w.cell_stress[6 * c + m] - ssig[6 * q + m];
+    for (int m = 0; m < 6; ++m) ds[m] = sa_weight * w.cell_stress[6 * c + m] - ssig[6 * q + m];
     const double drho = rho - w.cell_density[c];
     for (int a = 0; a < 8; ++a) {
       const double* g3 = dN + 3 * a;

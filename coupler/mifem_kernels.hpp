@@ -119,7 +119,10 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
 /// P + v_shift Q to move the body's velocities in time). It is the
 /// integral of DESIGN §3 cell by cell, as the background integrates its own forces: in a covered
 /// cell the background's stress cancels exactly and M + dM is the body's lumped mass.
-void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0) noexcept;
+/// With `background_stress` false the V^A_c sigma_c term is left out: the background itself
+/// scales its cells' stress by 1 - fraction (coupling.artificial_stress: exclude).
+void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0,
+                        bool background_stress = true) noexcept;
 
 /// Stress of cell `c` (local window index) for interpolation: its own when the cell is mostly
 /// real (fraction <= 0.5), else that of the nearest mostly-real cells (by centre distance,
@@ -147,9 +150,11 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
 /// Coupling force and nodal mass change on the background nodes (zeroed first):
 ///   F_i  = sum_q w_q [ N_i rho_q (abar_q - a_q) + grad N_i . (sigma^A(x_q) - sigma_q) ]
 ///   dM_i = sum_q w_q N_i (rho_q - rho^E(x_q)),  abar_q = (v_q - v^E(x_q)) / dt,
-/// with sigma^A, rho^E the background's values in the cell containing x_q.
+/// with sigma^A, rho^E the background's values in the cell containing x_q (sigma^A left out
+/// with `background_stress` false, as in couplingForceCells()).
 void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
                    const double* sw, const double* sv, const double* sa, const double* srho,
-                   const double* ssig, double dt, KernelCounts& counts) noexcept;
+                   const double* ssig, double dt, KernelCounts& counts,
+                   bool background_stress = true) noexcept;
 
 }  // namespace celeris::coupler

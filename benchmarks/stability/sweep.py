@@ -14,6 +14,7 @@ stabilisation (coupling.stabilization: added-mass). Families:
              body stops decaying (the radiated waves carry it away in a stable run)
 
     python benchmarks/stability/sweep.py [--family F ...] [--out DIR] [--bisect]
+                                         [--set KEY=VALUE ...] [--schemes css,css+added-mass]
 
 Writes DIR/stability.csv, DIR/stability_map.png and, with --bisect, DIR/onset.csv (DIR
 defaults to out/stability/ of the repository, which git ignores; each run's directory is kept
@@ -43,6 +44,7 @@ import celeris  # noqa: E402
 REPO = Path(__file__).resolve().parents[2]
 SCHEMES = [("css", "none"), ("css-offset", "none"), ("css", "added-mass")]
 REUSE = False  # --reuse: judge the runs already in the output directory again
+EXTRA: dict = {}  # --set KEY=VALUE: scene overrides applied to every run (e.g. a coupling option)
 WATER_E_PER_RHO = 1.6666667e9 / 1000.0  # E / rho giving c_L = c0 = 1414.2 m/s at nu = 0.25
 
 
@@ -129,7 +131,7 @@ def kick_growth(out: Path) -> float:
 def run_case(out_root: Path, case: str, family: str, param: float, base: str, ov: dict,
              scheme: str, stab: str) -> stability.Outcome:
     scene = celeris.Scene.load(REPO / "configs" / f"{base}.yaml").with_overrides(
-        {**ov, "coupling.scheme": scheme, "coupling.stabilization": stab})
+        {**ov, **EXTRA, "coupling.scheme": scheme, "coupling.stabilization": stab})
     out = out_root / f"{case}_{scheme_label(scheme, stab)}"
     t0 = time.monotonic()
     if not (REUSE and (out / "summary.json").exists()):
@@ -228,15 +230,30 @@ def draw_map(rows: list[stability.Outcome], path: Path, onsets: list[dict] | Non
 
 
 def main(argv=None) -> int:
+    global REUSE, SCHEMES
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--family", action="append", choices=list(FAMILIES))
     ap.add_argument("--out", default=str(REPO / "out" / "stability"))
     ap.add_argument("--bisect", action="store_true", help="measure the onset on the kick family")
     ap.add_argument("--reuse", action="store_true",
                     help="do not rerun cases whose output exists; judge them again")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override applied to every run's scene (a JSON value or a plain string), e.g. "
+                         "coupling.artificial_stress=exclude")
+    ap.add_argument("--schemes", help="comma-separated subset of " +
+                    ",".join(scheme_label(s, t) for s, t in SCHEMES))
     a = ap.parse_args(argv)
-    global REUSE
     REUSE = a.reuse
+    for kv in a.set:
+        key, _, value = kv.partition("=")
+        try:
+            EXTRA[key] = json.loads(value)  # numbers, lists, true/false
+        except json.JSONDecodeError:
+            EXTRA[key] = value  # a plain string
+
+    if a.schemes:
+        wanted = a.schemes.split(",")
+        SCHEMES = [st for st in SCHEMES if scheme_label(*st) in wanted]
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[stability.Outcome] = []

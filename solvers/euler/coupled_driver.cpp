@@ -31,6 +31,7 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
   solver_scene.euler->dt_growth = INFINITY;
   Solver solver(solver_scene, MPI_COMM_WORLD);
   solver.enableArtificialFraction();
+  solver.excludeArtificialStress(scene.coupling->artificial_stress == "exclude");
   Output out(solver, scene, args.out_dir);
   const LocalBlock b = solver.localBlock();
   const long nc = b.cellCount(), nn = b.nodeCount();

@@ -807,6 +807,12 @@ void Solver::lagrangeStep(double dt) {
   const double* cu[3] = {u[0], u[1], u[2]};
   check(predictorKernel(L_, L_.cells(1), k, mat_, cs, cv, f_.p_half.data()), kPredictor,
         "predictor");
+  // coupling.artificial_stress = exclude: the nodes feel (1 - artificial fraction) of each
+  // cell's stress; the cell's energy still takes the work of its whole stress, and the ledger
+  // (the unscaled forces) books the difference as work done on the background from outside
+  if (exclude_art_) scaleArtificialStress();
+  const CellState cl = exclude_art_ ? forceCellState() : cs;
+  const double* p_force = exclude_art_ ? p_scaled_.data() : f_.p_half.data();
   const double* fe[3] = {nullptr, nullptr, nullptr};
   if (ext_force_) {
     for (int d = 0; d < 3; ++d) fe[d] = f_.f_ext[d].data();
@@ -817,7 +823,7 @@ void Solver::lagrangeStep(double dt) {
     v[d] = f_.v[d].data(), u[d] = f_.u[d].data();
     cv[d] = v[d], cu[d] = u[d];
   }
-  accelerateKernel(L_, L_.nodes(0), k, cs, f_.p_half.data(), f_.mass.data(), fe,
+  accelerateKernel(L_, L_.nodes(0), k, cl, p_force, f_.mass.data(), fe,
                    ext_mass_ ? f_.dm_ext.data() : nullptr, cu, v);
   boundaryVelocityAfterLagrange();
   ledgerLagrange(dt);
@@ -1237,6 +1243,72 @@ void Solver::nodeMass(double* out) const {
 
 void Solver::enableArtificialFraction() {
   if (f_.artificial.empty()) f_.artificial.assign(L_.size, 0.0);
+}
+
+void Solver::excludeArtificialStress(bool on) {
+  if (on && strength_) {
+    throw InputError(
+        "coupling.artificial_stress: exclude is not available with a strength model in the "
+        "background (its deviatoric stress is not scaled yet); use cancel");
+  }
+  exclude_art_ = on;
+  if (on) {
+    enableArtificialFraction();
+    p_scaled_.assign(L_.size, 0.0);
+    for (int d = 0; d < (visc_.tensor ? 1 : 3); ++d) visc_scaled_[d].assign(L_.size, 0.0);
+  }
+}
+
+namespace {
+/// The fraction of a cell's stress the background leaves out under artificial_stress: exclude:
+/// the cell's artificial fraction when it and its 6 face neighbours are covered (interior of the
+/// artificial domain), else 0 (the cells at the body's surface keep their own stress, cancelled
+/// by the coupler). The coupler's couplingForceCells() applies the same rule
+/// (coupler/mifem_kernels.cpp, excludedFraction()).
+inline double excludedFraction(const double* a, long c, long sy, long sz) {
+  constexpr double kCovered = 1.0 - 1e-9;
+  const bool deep = a[c] >= kCovered && a[c - 1] >= kCovered && a[c + 1] >= kCovered &&
+                    a[c - sy] >= kCovered && a[c + sy] >= kCovered && a[c - sz] >= kCovered &&
+                    a[c + sz] >= kCovered;
+  return deep ? a[c] : 0.0;
+}
+}  // namespace
+
+CellState Solver::forceCellState() const {
+  CellState cs = cellState();
+  if (exclude_art_) {
+    if (visc_.tensor) {
+      cs.mu = visc_scaled_[0].data();
+    } else {
+      for (int d = 0; d < 3; ++d) cs.q[d] = visc_scaled_[d].data();
+    }
+  }
+  return cs;
+}
+
+void Solver::scaleArtificialStress() {
+  // the fraction of the ring of ghost cells: the predicted stress there loads the block's
+  // boundary nodes
+  halo_.exchange({HaloField::cell(f_.artificial.data())});
+  const Range3 r             = L_.cells(1);
+  const double* __restrict a = f_.artificial.data();
+  const double* __restrict p = f_.p_half.data();
+  double* __restrict ps      = p_scaled_.data();
+  const int nv               = visc_.tensor ? 1 : 3;
+  const long sy = L_.stride[1], sz = L_.stride[2];
+  for (int k = r.lo[2]; k < r.hi[2]; ++k) {
+    for (int j = r.lo[1]; j < r.hi[1]; ++j) {
+      const long b = L_.idx(r.lo[0], j, k), e = b + (r.hi[0] - r.lo[0]);
+      for (long c = b; c < e; ++c) {
+        const double x = excludedFraction(a, c, sy, sz);
+        ps[c]          = (1.0 - x) * p[c];
+        for (int d = 0; d < nv; ++d) {
+          const double* __restrict src = visc_.tensor ? f_.mu.data() : f_.q[d].data();
+          visc_scaled_[d][c]           = (1.0 - x) * src[c];
+        }
+      }
+    }
+  }
 }
 
 void Solver::setArtificialFraction(const double* alpha) {

@@ -122,6 +122,13 @@ public:
   void enableArtificialFraction();
   bool hasArtificialFraction() const { return !f_.artificial.empty(); }
   void setArtificialFraction(const double* alpha);  ///< 1 per owned cell
+  /// coupling.artificial_stress = exclude: the nodes feel each cell's stress (predicted
+  /// pressure and viscosity) scaled by 1 - artificial fraction, so the artificial domain's own
+  /// stress is left out exactly where the coupler adds only the body's; the cells' energy still
+  /// takes the work of their whole stress (the artificial fluid is compressed as before), the
+  /// difference booked as external work (docs/coupling.md). Not with strength (InputError).
+  void excludeArtificialStress(bool on);
+  bool excludesArtificialStress() const { return exclude_art_; }
 
   // --- output -------------------------------------------------------------------------------
   /// Copy a cell field of owned cells into `out` (x fastest): density, pressure, energy,
@@ -154,6 +161,11 @@ private:
   void ledgerCellFaces(int d);
   void ledgerDualFaces(int d, const NodeSweepScratch& sc);
   CellState cellState() const;
+  /// cellState() with the viscosity replaced by its copy scaled by 1 - artificial fraction
+  /// (excludeArtificialStress(); for the nodal forces only).
+  CellState forceCellState() const;
+  /// p_scaled_ and visc_scaled_ = (1 - artificial fraction) x p_half and the viscosity, cells(1).
+  void scaleArtificialStress();
   void check(long bad, int phase, const char* where);
   /// This rank's total energy (cell internal + kinetic shares + node debt), J; stores each owned
   /// cell's energy and, with `compare`, writes its change since the last call into p_half (a
@@ -189,6 +201,9 @@ private:
   long steps_ = 0;
   bool fresh_ = false;       ///< p, c, q are those of the current state
   bool ext_force_ = false, ext_mass_ = false;
+  bool exclude_art_ = false;  ///< excludeArtificialStress()
+  Array p_scaled_;            ///< (1 - artificial fraction) p_half, for the nodal forces
+  Array visc_scaled_[3];      ///< the same of mu (tensor) or q[3] (directional)
   DtResult limiter_;
   int limiter_rank_ = 0;
   std::array<int, 3> limiter_cell_{};

@@ -104,3 +104,45 @@ def test_added_mass_runs_the_same_case_to_the_end_within_its_bound(kicked):
     assert r.exit_code == 0 and o.status == "ok"
     assert growth < 1.0
     assert o.energy_error <= 0.10
+
+
+LIGHT = 0.085  # rho_L / rho_E: beta 2.0 per step, past added-mass's onset (1.16, rho 0.149)
+
+
+@pytest.fixture(scope="module")
+def light(tmp_path_factory):
+    """The kicked slab at rho_L / rho_E = 0.085 with added mass, 8 us (the sweep's kick case):
+    the artificial fluid's own stress cancelled by the coupler (artificial_stress: cancel) or left
+    out of the background's forces inside the artificial domain (exclude; docs/stability.md,
+    "The second mechanism")."""
+    out = {}
+    for mode in ("cancel", "exclude"):
+        ov = sweep.kick_overrides(LIGHT)
+        ov.update({"coupling.scheme": "css", "coupling.stabilization": "added-mass",
+                   "coupling.artificial_stress": mode})
+        out[mode] = run(tmp_path_factory.mktemp("light"), "stability_slab", ov, mode)
+    return out
+
+
+def test_light_body_fails_inside_the_artificial_domain_when_its_stress_is_cancelled(light):
+    r, out = light["cancel"]
+    reason = r.summary.get("reason", "")
+    print(f"css+added-mass, cancel, kicked slab at rho ratio {LIGHT}: status "
+          f"{r.summary['status']}: {reason}")
+    # the second mechanism: a covered cell of the body (x in [8, 12] mm: cells 80-119) loses
+    # its internal energy
+    assert r.summary["status"] == "failed"
+    assert "negative internal energy" in reason
+    cell = int(reason.split("cell (")[1].split(",")[0])
+    assert 81 <= cell <= 118
+
+
+def test_excluding_the_artificial_stress_runs_the_light_body_to_the_end(light):
+    r, out = light["exclude"]
+    growth = sweep.kick_growth(out)
+    o = stability.judge(out, "kick", "kick", "css", "added-mass", LIGHT, 0.0)
+    print(f"css+added-mass, exclude, kicked slab at rho ratio {LIGHT}: status {o.status}, beta "
+          f"{o.beta_run:.3f} per step, body kinetic energy end / 10 % = {growth:.3e}")
+    assert r.exit_code == 0 and o.status == "ok"
+    assert o.beta_run > 1.5  # past the onset of the cancelled form
+    assert growth < 1.0
