@@ -680,7 +680,8 @@ void Solver::boundaryVelocityAfterSweep(int d_sweep) {
 void Solver::ledgerLagrange(double dt) {
   const StepConstants k{g_, dt};
   const CellState cs = cellState();
-  const bool hook    = ext_force_ || ext_mass_;
+  // the excluded artificial stress is booked like the hook's force: work from outside
+  const bool hook = ext_force_ || ext_mass_ || exclude_art_;
   auto visit         = [&](int i, int j, int kk, bool boundary) {
     const long n = L_.idx(i, j, kk);
     const int gi[3] = {L_.offset[0] + i, L_.offset[1] + j, L_.offset[2] + kk};

@@ -154,6 +154,71 @@ TEST(EulerHook, ClosedBoxBalancesTheWorkOfTheExternalForce) {
   EXPECT_LT(std::fabs(t1.mass / t0.mass - 1), 1e-13);
 }
 
+TEST(EulerHook, ExcludedArtificialStressLeavesInteriorNodesUnloadedAndBalancesTheEnergy) {
+  // coupling.artificial_stress = exclude: cells covered together with their 6 face neighbours
+  // do not load their nodes; a node deep inside such cells keeps its velocity (no hook force
+  // here), while the cells' energy takes the whole stress's work and the ledger books the
+  // difference as external work.
+  const std::string box =
+      "  grid: {lower: [0, 0, 0], upper: [1, 1, 1], cells: [16, 15, 14]}\n"
+      "  materials: {gas: {eos: {type: ideal-gas, gamma: 1.4}}}\n"
+      "  regions:\n"
+      "    - {material: gas, box: {lower: [0, 0, 0], upper: [1, 1, 1]}, density: 1.0, pressure: 1.0}\n"
+      "    - {material: gas, sphere: {center: [0.5, 0.5, 0.5], radius: 0.2}, density: 3.0, pressure: 5.0}\n";
+  const int nc[3] = {16, 15, 14};
+  auto covered = [](int i, int j, int k) {
+    return i >= 2 && i <= 13 && j >= 2 && j <= 12 && k >= 2 && k <= 11;
+  };
+  auto deep = [&](int i, int j, int k) {
+    return covered(i, j, k) && covered(i - 1, j, k) && covered(i + 1, j, k) &&
+           covered(i, j - 1, k) && covered(i, j + 1, k) && covered(i, j, k - 1) &&
+           covered(i, j, k + 1);
+  };
+  double moved[2] = {0, 0};
+  for (int exclude = 0; exclude < 2; ++exclude) {
+    Solver s(sceneOf(box), MPI_COMM_WORLD);
+    s.excludeArtificialStress(exclude == 1);
+    const LocalBlock b = s.localBlock();
+    std::vector<double> alpha(b.cellCount(), 0.0), v(3 * b.nodeCount());
+    long c = 0;
+    for (int k = 0; k < nc[2]; ++k)
+      for (int j = 0; j < nc[1]; ++j)
+        for (int i = 0; i < nc[0]; ++i, ++c) alpha[c] = covered(i, j, k) ? 1.0 : 0.0;
+    const Totals t0 = s.totals();
+    for (int n = 0; n < 20; ++n) {
+      s.setArtificialFraction(alpha.data());
+      s.step(s.stableDt());
+      if (n == 0) {
+        s.nodeVelocity(v.data());
+        long m = 0;
+        for (int k = 0; k <= nc[2]; ++k)
+          for (int j = 0; j <= nc[1]; ++j)
+            for (int i = 0; i <= nc[0]; ++i, ++m) {
+              // every cell within 3 of the node is deep: neither the Lagrange step nor the
+              // remap's stencil (2 cells) reaches a cell that loads its nodes
+              bool inside = true;
+              for (int dk = -3; dk < 3; ++dk)
+                for (int dj = -3; dj < 3; ++dj)
+                  for (int di = -3; di < 3; ++di) inside = inside && deep(i + di, j + dj, k + dk);
+              if (!inside) continue;
+              for (int d = 0; d < 3; ++d) moved[exclude] = std::fmax(moved[exclude], std::fabs(v[3 * m + d]));
+            }
+      }
+    }
+    const Totals t1 = s.totals();
+    const Ledger l  = s.ledgerTotal();
+    const double err =
+        std::fabs(t1.energy() - t0.energy() - l.energy - l.external_work) / t0.energy();
+    std::printf("artificial stress %s: largest speed of a node inside after one step %.3e m/s; "
+                "external work %.4g J, energy balance error %.3g\n",
+                exclude ? "excluded" : "kept", moved[exclude], l.external_work, err);
+    EXPECT_LT(err, 1e-12);
+    if (exclude) EXPECT_GT(std::fabs(l.external_work), 1e-6);
+  }
+  EXPECT_GT(moved[0], 1e-3);   // the sphere's pressure jump moves them without the exclusion
+  EXPECT_EQ(moved[1], 0.0);    // and not at all with it
+}
+
 TEST(EulerSolver, UniformFlowStaysUniform) {
   Solver s(sceneOf("  grid: {lower: [0, 0, 0], upper: [1, 1, 1], cells: [6, 5, 4]}\n"
                    "  boundary: {x-: outflow, x+: outflow, y-: outflow, y+: outflow, z-: outflow, z+: outflow}\n"
