@@ -1251,9 +1251,10 @@ void Daemon::coupledLoop() {
     h5_->attribute("/", "beta_mass_per_area", beta_m_);
     h5_->attribute("/", "beta_dt", beta_dt_);
   }
-  // measured onsets (docs/stability.md, 1D slab in water): css 0.33, css-offset 0.41, css with
-  // coupling.stabilization: added-mass 0.73 (per-step beta, about 2/3 of this start-up value)
-  const double onset = added_mass_ ? 0.73 : offset_ ? 0.41 : 0.33;
+  // measured onsets (docs/stability.md, kicked 1D slab in water, e18bd65): css 0.49, css-offset
+  // 0.44, css with coupling.stabilization: added-mass 1.96 (per-step beta, about 2/3 of this
+  // start-up value)
+  const double onset = added_mass_ ? 1.96 : offset_ ? 0.44 : 0.49;
   if (beta_ > 2.0 || 0.67 * beta_ > onset) {
     log::warn("stability number beta = Z_E dt / m = %.3g: past the measured onset of this scheme "
               "(about %.2g per step, docs/stability.md; DESIGN's estimate is 2): the explicit "

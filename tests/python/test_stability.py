@@ -68,7 +68,7 @@ def test_matched_slab_is_stable_within_its_energy_bound(tmp_path):
 @pytest.fixture(scope="module")
 def kicked(tmp_path_factory):
     """The kicked slab at rho_L / rho_E = 0.2 (beta 0.81 per step), past plain css's onset (0.49,
-    rho 0.355) and 34 % above added-mass's (1.16, rho 0.149: docs/stability.md), run for 12 us:
+    rho 0.355), below added-mass's (1.96, rho 0.086 at e18bd65: docs/stability.md), run for 12 us:
     at 452a241 plain css is stopped by the daemon's energy guard at 8.4 us (0.54 of the
     mechanical energy created, limit 0.5), added mass runs to the end with the kick's energy
     decaying to 0.27. (At rho 0.3 plain css grows the kick 20-fold but does not reach the guard
@@ -106,12 +106,13 @@ def test_added_mass_runs_the_same_case_to_the_end_within_its_bound(kicked):
     assert o.energy_error <= 0.10
 
 
-LIGHT = 0.085  # rho_L / rho_E: beta 2.0 per step, past added-mass's onset (1.16, rho 0.149)
+LIGHT = 0.075  # rho_L / rho_E: beta 2.25 per step, past added-mass's onset (1.96, rho 0.086)
 
 
 @pytest.fixture(scope="module")
 def light(tmp_path_factory):
-    """The kicked slab at rho_L / rho_E = 0.085 with added mass, 8 us (the sweep's kick case):
+    """The kicked slab at rho_L / rho_E = 0.075 with added mass, 8 us (the sweep's kick case;
+    onsets at e18bd65: 0.084-0.089 with cancel, 0.060-0.071 with exclude, docs/stability.md):
     the artificial fluid's own stress cancelled by the coupler (artificial_stress: cancel) or left
     out of the background's forces inside the artificial domain (exclude; docs/stability.md,
     "The second mechanism")."""
@@ -144,5 +145,5 @@ def test_excluding_the_artificial_stress_runs_the_light_body_to_the_end(light):
     print(f"css+added-mass, exclude, kicked slab at rho ratio {LIGHT}: status {o.status}, beta "
           f"{o.beta_run:.3f} per step, body kinetic energy end / 10 % = {growth:.3e}")
     assert r.exit_code == 0 and o.status == "ok"
-    assert o.beta_run > 1.5  # past the onset of the cancelled form
+    assert o.beta_run > 2.0  # past the onset of the cancelled form (1.96)
     assert growth < 1.0
