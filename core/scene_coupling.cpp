@@ -21,6 +21,11 @@ SpecPtr couplingSpec() {
       opt("quadrature", oneOf({"cell", "sample"}), "cell",
           "mIFEM force integral: per background cell with its one-point rule on the body's "
           "deposit (cell), or at the k^3 sample points (sample)"),
+      opt("interface_velocity", oneOf({"relax", "pin"}), "relax",
+          "background velocity at the body's surface: relaxed towards the body's by the "
+          "direct forcing of the covered cells (relax), or also set to the body's velocity after "
+          "each background step on and inside the surface, smoothly to half a cell outside "
+          "(pin; docs/coupling.md, \"Interface velocity\")"),
       opt("transport", oneOf({"ipc", "tcp"}), "ipc",
           "ZeroMQ transport: ipc:// in the run directory, or tcp:// on 127.0.0.1"),
       opt("port", integer(0, 65535), "0", "tcp port; 0 picks a free one"),
@@ -52,6 +57,7 @@ CouplingSpec couplingFrom(const YAML::Node& n) {
   c.subcycles          = n["subcycles"].as<int>();
   c.samples            = n["samples"].as<int>();
   c.quadrature         = n["quadrature"].as<std::string>();
+  c.interface_velocity = n["interface_velocity"].as<std::string>();
   c.transport          = n["transport"].as<std::string>();
   c.port               = n["port"].as<int>();
   c.connect_timeout    = n["connect_timeout"].as<double>();

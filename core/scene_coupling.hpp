@@ -19,6 +19,9 @@ struct CouplingSpec {
   int subcycles      = 1;   ///< Lagrangian substeps per coupled step; 0: automatic
   int samples        = 2;   ///< k: k^3 sample points per Lagrangian element for the indicator
   std::string quadrature = "cell";  ///< cell | sample: how the mIFEM force integral is evaluated
+  /// relax | pin: the background's velocity at the body's surface (docs/coupling.md,
+  /// "Interface velocity")
+  std::string interface_velocity = "relax";
   std::string transport = "ipc";  ///< ipc | tcp
   int port              = 0;      ///< tcp port on 127.0.0.1; 0: any free port
   double connect_timeout = 60.0;  ///< s, for every participant to register

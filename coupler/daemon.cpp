@@ -504,6 +504,12 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
       double* f  = m.addF64("node_force", {static_cast<uint64_t>(nodes.count()), 3});
       double* dm = m.addF64("node_mass_increment", {static_cast<uint64_t>(nodes.count())});
       double* fr = m.addF64("cell_artificial_fraction", {static_cast<uint64_t>(cells.count())});
+      // coupling.interface_velocity: pin
+      const bool pin = !bg_.node_pin_weight.empty();
+      double* pw = pin ? m.addF64("node_pin_weight", {static_cast<uint64_t>(nodes.count())})
+                       : nullptr;
+      double* pv = pin ? m.addF64("node_pin_velocity", {static_cast<uint64_t>(nodes.count()), 3})
+                       : nullptr;
       for (long kk = nodes.lo[2]; kk < nodes.hi[2]; ++kk) {
         for (long j = nodes.lo[1]; j < nodes.hi[1]; ++j) {
           for (long i = nodes.lo[0]; i < nodes.hi[0]; ++i) {
@@ -512,6 +518,10 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
                                ((j - wnodes.lo[1]) + (wnodes.hi[1] - wnodes.lo[1]) * (kk - wnodes.lo[2]));
             for (int d = 0; d < 3; ++d) *f++ = bg_.node_force[3 * w + d];
             *dm++ = bg_.node_dmass[w];
+            if (pin) {
+              *pw++ = bg_.node_pin_weight[w];
+              for (int d = 0; d < 3; ++d) *pv++ = bg_.node_pin_velocity[3 * w + d];
+            }
           }
         }
       }

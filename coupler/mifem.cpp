@@ -12,7 +12,9 @@ namespace {
 class Mifem final : public Method {
 public:
   explicit Mifem(const scene::Scene& s)
-      : k_(s.coupling->samples), cells_(s.coupling->quadrature == "cell") {}
+      : k_(s.coupling->samples),
+        cells_(s.coupling->quadrature == "cell"),
+        pin_(s.coupling->interface_velocity == "pin") {}
   std::string name() const override { return "mifem"; }
   // stencil of the stress interpolation (1) + nearest-real search (4) + one cell of motion
   int margin() const override { return 6; }
@@ -30,8 +32,25 @@ public:
                        MethodStats& stats) override {
     deposit(bg, body, stats);
     WindowView w = bg.view();
+    if (pin_) {
+      const size_t nn = static_cast<size_t>(w.nodes());
+      if (bg.node_pin_weight.size() != nn) {
+        bg.node_pin_weight.assign(nn, 0.0);
+        bg.node_pin_velocity.assign(3 * nn, 0.0);
+        bg.pin_scratch.assign(nn, 0.0);
+      }
+      // the body's velocity at the time level of the force (v + v_shift a): t^{n+1/2} under
+      // css (v^{n+1/2} as it is), t^{n+1/2} of the background's new level under css-offset
+      interfaceVelocity(bg.geom, w, body.elems(), body.hex8.data(), body.alive.data(),
+                        body.x.data(), body.v.data(), body.a.data(), v_shift,
+                        bg.node_pin_weight.data(), bg.node_pin_velocity.data(),
+                        bg.pin_scratch.data());
+    }
     if (cells_) {
-      couplingForceCells(bg.geom, w, dt, v_shift);
+      // with pin, a node's share of the direct forcing is scaled by its weight: the nodes the
+      // background pins get it, the fluid nodes of partly covered cells are not pulled towards
+      // the body by a fixed fraction per step (docs/coupling.md, "Interface velocity")
+      couplingForceCells(bg.geom, w, dt, v_shift, pin_ ? bg.node_pin_weight.data() : nullptr);
       return;
     }
     const double* v = v_.data();
@@ -90,7 +109,7 @@ private:
   }
 
   int k_;
-  bool cells_;
+  bool cells_, pin_;
   size_t n_ = 0;
   long sampled_ = -1, deposited_window_ = -1, deposited_sample_ = -1;
   double volume_ = 0, art_volume_ = 0;

@@ -1,5 +1,6 @@
 #include "coupler/mifem_kernels.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -380,7 +381,8 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
   }
 }
 
-void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift) noexcept {
+void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift,
+                        const double* inertia_weight) noexcept {
   const long nn = w.nodes();
   for (long i = 0; i < 3 * nn; ++i) w.node_force[i] = 0;
   for (long i = 0; i < nn; ++i) w.node_dmass[i] = 0;
@@ -417,7 +419,8 @@ void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_sh
         const V4 coly = {gy * ds[3], gy * ds[1], gy * ds[4], 0.0};  // xy yy yz
         const V4 colz = {gz * ds[5], gz * ds[4], gz * ds[2], 0.0};  // zx yz zz
         for (int a = 0; a < 8; ++a) {
-          const V4 f4 = in4 + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
+          const V4 ia = inertia_weight ? in4 * inertia_weight[nd[a]] : in4;
+          const V4 f4 = ia + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
                         (((a >> 2) & 1) ? colz : -colz);
           double* nf = w.node_force + 3 * nd[a];
           for (int kq = 0; kq < 3; ++kq) nf[kq] += f4[kq];
@@ -790,6 +793,149 @@ void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx
       }
       w.node_dmass[nd[a]] += wq * N[a] * drho;
     }
+  }
+}
+
+// --- strong velocity continuity at the body's surface (coupling.interface_velocity: pin) --------
+namespace {
+inline double smoothstep01(double s) {
+  if (s <= 0) return 0;
+  if (s >= 1) return 1;
+  return s * s * (3 - 2 * s);
+}
+
+/// Natural coordinates of x in the trilinear hex of corners X (hex8 order) by Newton's method
+/// from the centre; false when it does not converge (an inverted or badly distorted element, or
+/// x far outside it). Exact after one iteration for a parallelepiped.
+bool inverseMap(const double* X, const double* x, double* xi) noexcept {
+  double r = 0, s = 0, t = 0;
+  for (int it = 0; it < 12; ++it) {
+    double f[3] = {-x[0], -x[1], -x[2]}, J[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    for (int a = 0; a < 8; ++a) {
+      const double pr = 1 + kXi[a] * r, ps = 1 + kEta[a] * s, pt = 1 + kZeta[a] * t;
+      const double N = 0.125 * pr * ps * pt;
+      const double dr = 0.125 * kXi[a] * ps * pt, ds = 0.125 * kEta[a] * pr * pt,
+                   dt = 0.125 * kZeta[a] * pr * ps;
+      for (int d = 0; d < 3; ++d) {
+        f[d] += N * X[3 * a + d];
+        J[d][0] += dr * X[3 * a + d];
+        J[d][1] += ds * X[3 * a + d];
+        J[d][2] += dt * X[3 * a + d];
+      }
+    }
+    // solve J dxi = -f (Cramer)
+    const double c00 = J[1][1] * J[2][2] - J[1][2] * J[2][1];
+    const double c01 = J[1][2] * J[2][0] - J[1][0] * J[2][2];
+    const double c02 = J[1][0] * J[2][1] - J[1][1] * J[2][0];
+    const double det = J[0][0] * c00 + J[0][1] * c01 + J[0][2] * c02;
+    if (!(std::fabs(det) > 0)) return false;
+    const double inv = 1.0 / det;
+    const double d0 = -(f[0] * c00 + f[1] * (J[0][2] * J[2][1] - J[0][1] * J[2][2]) +
+                        f[2] * (J[0][1] * J[1][2] - J[0][2] * J[1][1])) * inv;
+    const double d1 = -(f[0] * c01 + f[1] * (J[0][0] * J[2][2] - J[0][2] * J[2][0]) +
+                        f[2] * (J[0][2] * J[1][0] - J[0][0] * J[1][2])) * inv;
+    const double d2 = -(f[0] * c02 + f[1] * (J[0][1] * J[2][0] - J[0][0] * J[2][1]) +
+                        f[2] * (J[0][0] * J[1][1] - J[0][1] * J[1][0])) * inv;
+    r += d0, s += d1, t += d2;
+    if (!(std::fabs(r) < 4 && std::fabs(s) < 4 && std::fabs(t) < 4)) return false;
+    if (std::fabs(d0) + std::fabs(d1) + std::fabs(d2) < 1e-12) {
+      xi[0] = r, xi[1] = s, xi[2] = t;
+      return true;
+    }
+  }
+  return false;
+}
+}  // namespace
+
+void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
+                       const uint8_t* alive, const double* x, const double* v, const double* a,
+                       double v_shift, double* weight, double* target, double* scratch) noexcept {
+  const long nn = w.nodes();
+  const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
+  const double hmin  = std::fmin(g.h[0], std::fmin(g.h[1], g.h[2]));
+  const double delta = 0.5 * hmin;  // the weight's ramp outside the surface
+  // 1. the nodes to locate: those with some body in their cells (scratch = distance to the
+  //    body: inf until located; -1 for the others)
+  for (long k = 0; k < w.nn[2]; ++k) {
+    for (long j = 0; j < w.nn[1]; ++j) {
+      for (long i = 0; i < w.nn[0]; ++i) {
+        const long n = i + w.nn[0] * (j + w.nn[1] * k);
+        bool touched = false;
+        for (int c = 0; c < 8 && !touched; ++c) {
+          const long li = i - 1 + (c & 1), lj = j - 1 + ((c >> 1) & 1), lk = k - 1 + ((c >> 2) & 1);
+          if (li < 0 || lj < 0 || lk < 0 || li >= w.nc[0] || lj >= w.nc[1] || lk >= w.nc[2]) continue;
+          touched = w.fraction[li + sy * lj + sz * lk] > 0;
+        }
+        scratch[n] = touched ? INFINITY : -1.0;
+        weight[n]  = 0;
+        for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
+      }
+    }
+  }
+  // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
+  //    and the body's velocity there (into target); a node inside an element is done
+  for (size_t e = 0; e < n_elem; ++e) {
+    if (alive && !alive[e]) continue;
+    double X[24], lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (int c = 0; c < 8; ++c) {
+      const double* p = x + 3 * hex8[8 * e + c];
+      for (int d = 0; d < 3; ++d) {
+        X[3 * c + d] = p[d];
+        lo[d]        = std::fmin(lo[d], p[d]);
+        hi[d]        = std::fmax(hi[d], p[d]);
+      }
+    }
+    long r0[3], r1[3];
+    bool empty = false;
+    for (int d = 0; d < 3; ++d) {
+      const double a0 = std::ceil((lo[d] - delta - g.lower[d]) / g.h[d]);
+      const double a1 = std::floor((hi[d] + delta - g.lower[d]) / g.h[d]);
+      r0[d] = std::max<long>(w.lo[d], static_cast<long>(a0));
+      r1[d] = std::min<long>(w.hi[d], static_cast<long>(a1));
+      empty = empty || r1[d] < r0[d];
+    }
+    if (empty) continue;
+    for (long gk = r0[2]; gk <= r1[2]; ++gk) {
+      for (long gj = r0[1]; gj <= r1[1]; ++gj) {
+        for (long gi = r0[0]; gi <= r1[0]; ++gi) {
+          const long n = w.node(gi, gj, gk);
+          if (n < 0 || !(scratch[n] > 0)) continue;  // not to locate, or found inside already
+          const double xn[3] = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
+                                g.lower[2] + gk * g.h[2]};
+          double xi[3];
+          if (!inverseMap(X, xn, xi)) continue;  // another element is nearer
+          for (int d = 0; d < 3; ++d) xi[d] = std::fmax(-1.0, std::fmin(1.0, xi[d]));
+          double xc[3] = {0, 0, 0}, vc[3] = {0, 0, 0};
+          for (int c = 0; c < 8; ++c) {
+            const double N = 0.125 * (1 + kXi[c] * xi[0]) * (1 + kEta[c] * xi[1]) *
+                             (1 + kZeta[c] * xi[2]);
+            const int64_t b = hex8[8 * e + c];
+            for (int d = 0; d < 3; ++d) {
+              xc[d] += N * x[3 * b + d];
+              vc[d] += N * (v[3 * b + d] + v_shift * a[3 * b + d]);
+            }
+          }
+          double dd = std::sqrt((xc[0] - xn[0]) * (xc[0] - xn[0]) +
+                                (xc[1] - xn[1]) * (xc[1] - xn[1]) +
+                                (xc[2] - xn[2]) * (xc[2] - xn[2]));
+          if (dd <= 1e-12 * hmin) dd = 0;
+          if (dd < scratch[n]) {
+            scratch[n] = dd;
+            for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+          }
+        }
+      }
+    }
+  }
+  // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
+  for (long n = 0; n < nn; ++n) {
+    const double dist = scratch[n];
+    if (dist < 0) continue;
+    if (!std::isfinite(dist)) {  // in no element's reach
+      for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
+      continue;
+    }
+    weight[n] = 1.0 - smoothstep01(dist / delta);
   }
 }
 

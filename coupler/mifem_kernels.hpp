@@ -119,7 +119,12 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
 /// P + v_shift Q to move the body's velocities in time). It is the
 /// integral of DESIGN §3 cell by cell, as the background integrates its own forces: in a covered
 /// cell the background's stress cancels exactly and M + dM is the body's lumped mass.
-void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0) noexcept;
+/// `inertia_weight` (per window node, may be null = 1) scales each node's share of the inertial
+/// term (coupling.interface_velocity: pin passes the interface weights: a node the background
+/// pins gets the direct forcing, a fluid node outside the body is not pulled towards the body's
+/// velocity by a fixed fraction per step; the stress and mass terms are unchanged).
+void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0,
+                        const double* inertia_weight = nullptr) noexcept;
 
 /// Stress of cell `c` (local window index) for interpolation: its own when the cell is mostly
 /// real (fraction <= 0.5), else that of the nearest mostly-real cells (by centre distance,
@@ -151,5 +156,18 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
 void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
                    const double* sw, const double* sv, const double* sa, const double* srho,
                    const double* ssig, double dt, KernelCounts& counts) noexcept;
+
+/// Strong velocity continuity at the body's surface (coupling.interface_velocity: pin;
+/// docs/coupling.md, "Interface velocity"): per window node a weight in [0, 1] and the body's
+/// velocity there (v + v_shift a, the time level of the force), which the background imposes as
+/// v <- v + weight (target - v) after its velocity update. Every node with some body in its
+/// cells (w.fraction > 0) is located in the nearest alive element (Newton inverse map of the
+/// trilinear hex, natural coordinates clamped into it): the target is the body's velocity there
+/// by the element's shape functions (exact for an affine field), the weight 1 on and inside the
+/// surface and 1 - smoothstep(d / (h/2)) at a distance d outside it (0 from half a cell out), so
+/// it is continuous in the body's position. `scratch` holds 1 double per window node.
+void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
+                       const uint8_t* alive, const double* x, const double* v, const double* a,
+                       double v_shift, double* weight, double* target, double* scratch) noexcept;
 
 }  // namespace celeris::coupler

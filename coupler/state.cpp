@@ -24,6 +24,11 @@ void Background::setWindow(const Box3& box) {
   node_force.assign(3 * nn, 0.0);
   node_dmass.assign(nn, 0.0);
   deposit.assign(kDepLanes * nc, 0.0);
+  if (!node_pin_weight.empty()) {
+    node_pin_weight.assign(nn, 0.0);
+    node_pin_velocity.assign(3 * nn, 0.0);
+    pin_scratch.assign(nn, 0.0);
+  }
   ++window_version;
 }
 

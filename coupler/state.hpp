@@ -56,6 +56,9 @@ struct Background {
   std::vector<double> cell_stress, cell_density, node_velocity;
   std::vector<double> art_volume, fraction, real_stress, node_force, node_dmass;
   std::vector<double> deposit;  ///< (cells, kDepLanes) the body's deposit (WindowView)
+  /// coupling.interface_velocity: pin — per window node the weight and target velocity the
+  /// background imposes after its velocity update (interfaceVelocity(); empty with relax)
+  std::vector<double> node_pin_weight, node_pin_velocity, pin_scratch;
   long window_version = 0;  ///< increases whenever the window box changes
   std::vector<uint8_t> real_state;
   // the whole grid's fields for conservation totals (filled on TOTALS steps only)

@@ -81,7 +81,10 @@ constexpr FieldInfo kGridOut[] = {{"cell_stress", false, 6, false},
                                   {"node_mass", true, 1, true}};
 constexpr FieldInfo kGridIn[] = {{"node_force", true, 3, false},
                                  {"node_mass_increment", true, 1, false},
-                                 {"cell_artificial_fraction", false, 1, false}};
+                                 {"cell_artificial_fraction", false, 1, false},
+                                 // coupling.interface_velocity: pin (docs/protocol.md §4.1)
+                                 {"node_pin_weight", true, 1, false},
+                                 {"node_pin_velocity", true, 3, false}};
 constexpr FieldInfo kMeshOut[] = {{"node_position", true, 3, false},
                                   {"node_velocity", true, 3, false},
                                   {"node_acceleration", true, 3, false},
@@ -426,7 +429,19 @@ struct Participant::Impl {
       const long expect = grid ? (f->node ? recv_nodes.count() : recv_cells.count())
                                : (f->node ? static_cast<long>(node_id.size())
                                           : static_cast<long>(element_id.size()));
-      m->f64(a.name, shapeOf(static_cast<uint64_t>(expect), f->comps));
+      const auto vals = m->f64(a.name, shapeOf(static_cast<uint64_t>(expect), f->comps));
+      if (std::strcmp(f->name, "node_pin_weight") == 0 ||
+          std::strcmp(f->name, "cell_artificial_fraction") == 0) {
+        for (size_t i = 0; i < vals.size(); ++i) {
+          if (!(vals[i] >= 0.0 && vals[i] <= 1.0)) {
+            fail(strf("step %lld: %s[%zu] = %g is not in [0, 1]",
+                      static_cast<long long>(m->step), f->name, i, vals[i]));
+            throw CommError(strf("%s: the coupler sent %s[%zu] = %g at step %lld, outside [0, 1]",
+                                 who().c_str(), f->name, i, vals[i],
+                                 static_cast<long long>(m->step)));
+          }
+        }
+      }
     }
     current = std::move(m);
     state   = State::Running;

@@ -62,6 +62,8 @@ def main(argv=None) -> int:
     force = np.zeros(3 * n_nodes)
     dmass = np.zeros(n_nodes)
     fraction = np.zeros(nx)
+    pin_w = np.zeros(n_nodes)  # coupling.interface_velocity: pin (zeros when not sent)
+    pin_v = np.zeros(3 * n_nodes)
 
     def publish():
         stress[:, 0] = stress[:, 1] = stress[:, 2] = -p
@@ -91,6 +93,8 @@ def main(argv=None) -> int:
         part.read_data("node_force", force)
         part.read_data("node_mass_increment", dmass)
         part.read_data("cell_artificial_fraction", fraction)
+        part.read_data("node_pin_weight", pin_w)
+        part.read_data("node_pin_velocity", pin_v)
         dt = part.time_step
         F = force.reshape(n_nodes, 3)[: nx + 1, 0]
         dM = dmass[: nx + 1]
@@ -98,6 +102,8 @@ def main(argv=None) -> int:
         pg = np.concatenate(([ph[0]], ph, [ph[-1]]))
         f = (pg[:-1] - pg[1:]) * area
         u_new = u + dt * (f + F) / (M + dM)
+        w = pin_w[: nx + 1]
+        u_new = u_new + w * (pin_v.reshape(n_nodes, 3)[: nx + 1, 0] - u_new)  # before the corrector
         p = p - K * dt * 0.5 * ((u[1:] + u_new[1:]) - (u[:-1] + u_new[:-1])) / dx
         u = u_new
         M = publish()

@@ -197,6 +197,9 @@ def main() -> int:
                     help="pulse amplitude, Pa (acoustic background only: celeris-euler reads "
                          "the painted scene); the body's displacement, hence its partial "
                          "covering of the fluid cells next to its faces, scales with it")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a scene override for every run, e.g. "
+                         "coupling.interface_velocity=pin (repeatable)")
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--keep", type=Path, help="keep the runs in this directory")
     args = ap.parse_args()
@@ -206,15 +209,21 @@ def main() -> int:
         pulse.AMPLITUDE = args.amplitude
         global AMPLITUDE_ARG
         AMPLITUDE_ARG = ["--amplitude", repr(args.amplitude)]
+    extra = {}
+    for kv in args.set:
+        key, _, value = kv.partition("=")
+        extra[key] = value
     root = args.keep or Path(tempfile.mkdtemp(prefix="celeris-timeconv-"))
     print(f"acoustic pulse through a slab (Z_L/Z_E = {pulse.Z_L / pulse.Z_E:.2f}), background "
           f"{args.background}, amplitude {pulse.AMPLITUDE:g} Pa, grid "
           f"{pulse.CELLS} cells, slab {pulse.SLAB_CELLS} elements, t_end = {pulse.END_TIME:g} s; "
-          f"dt_safety {args.safety}, reference {args.reference}")
+          f"dt_safety {args.safety}, reference {args.reference}"
+          + (f", overrides {extra}" if extra else ""))
     results = {}
     for scheme in args.schemes:
-        ref = run(scheme, args.reference, root, background=args.background)
-        runs = [(s, run(scheme, s, root, background=args.background)) for s in args.safety]
+        ref = run(scheme, args.reference, root, extra, background=args.background)
+        runs = [(s, run(scheme, s, root, extra, background=args.background))
+                for s in args.safety]
         ex = exact_of(ref)
         print(f"\n{scheme}: reference run {ref['steps']} steps ({ref['wall']:.1f} s); runs "
               + ", ".join(f"{r['steps']} steps" for _, r in runs))

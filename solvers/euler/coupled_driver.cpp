@@ -1,6 +1,7 @@
 // celeris-euler in a coupled run (a scene with coupling:): the solver library driven through its
 // coupling hook (coupling_hook.hpp) by libceleris_adapter. The coupler owns the clock: each step
-// reads the coupling force, mass change and artificial fraction, steps with the coupler's dt and
+// reads the coupling force, mass change and artificial fraction (and, with
+// coupling.interface_velocity: pin, the interface velocity), steps with the coupler's dt and
 // answers with the stress, density and velocity (and, when asked, its conservation totals).
 // Written by the coupling (issue 5); the solver code itself is untouched.
 #include <mpi.h>
@@ -36,6 +37,8 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
   const long nc = b.cellCount(), nn = b.nodeCount();
   std::vector<double> stress(6 * nc), density(nc), velocity(3 * nn), mass(nn), energy,
       force(3 * nn), dmass(nn), alpha(nc, 0.0), totals(11, 0.0);
+  const bool pin = scene.coupling->interface_velocity == "pin";
+  std::vector<double> pin_w(pin ? nn : 0), pin_v(pin ? 3 * nn : 0);
   solver.setArtificialFraction(alpha.data());
   const Totals start = solver.totals();
 
@@ -82,6 +85,11 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
       solver.setExternalNodalForce(force.data());
       solver.setExternalNodalMass(dmass.data());
       solver.setArtificialFraction(alpha.data());
+      if (pin) {
+        p.readData("node_pin_weight", pin_w);
+        p.readData("node_pin_velocity", pin_v);
+        solver.setInterfaceVelocity(pin_w.data(), pin_v.data());
+      }
       const double dt = p.timeStep();
       const auto t0   = Clock::now();
       solver.step(dt);

@@ -12,6 +12,14 @@
 //      for that step only: step() clears them. (DESIGN §3: F is the mIFEM force, dM the mass
 //      change that gives the artificial domain the body's density.)
 //
+//  (a') Before a step, optionally: an interface velocity, a weight w in [0, 1] and a target
+//      velocity per node (Solver::setInterfaceVelocity). Right after the Lagrange step's
+//      velocity update (before the boundary conditions and the corrector) each node takes
+//          v <- v + w (v_target - v),
+//      for that step only. (docs/coupling.md "Interface velocity": coupling.interface_velocity:
+//      pin, strong velocity continuity at the body's surface.) The momentum it adds is booked
+//      with the hook's force in the ledger (external impulse and work).
+//
 //  (b) Between steps: read access to the owned cells' Cauchy stress
 //      sigma = -(p + q) I + s (6 components xx yy zz xy yz zx; q the artificial viscous stress),
 //      cell density, nodal velocity and nodal mass M, with the global

@@ -54,6 +54,7 @@ struct Fields {
   Array dke;    ///< kinetic energy lost by the momentum remap (DeBar), J
   Array f_ext[3];  ///< external nodal force of the coupling hook, N (only when set)
   Array dm_ext;    ///< external nodal mass of the coupling hook, kg (only when set)
+  Array pin_w, pin_v[3];  ///< the hook's interface velocity: weight, target m/s (only when set)
   // --- remap scratch ----------------------------------------------------------------------------
   Array vol_flux[3];  ///< volume swept through the lower face of a cell, per direction, m^3
   Array mass_flux;    ///< mass through the lower face in the current sweep direction, kg

@@ -603,7 +603,7 @@ void Solver::step(double dt) {
   ++steps_;
   last_dt_ = dt;
   fresh_   = false;
-  ext_force_ = ext_mass_ = false;
+  ext_force_ = ext_mass_ = ext_pin_ = false;
   log::setStep(steps_);
 }
 
@@ -680,7 +680,7 @@ void Solver::boundaryVelocityAfterSweep(int d_sweep) {
 void Solver::ledgerLagrange(double dt) {
   const StepConstants k{g_, dt};
   const CellState cs = cellState();
-  const bool hook    = ext_force_ || ext_mass_;
+  const bool hook    = ext_force_ || ext_mass_ || ext_pin_;
   auto visit         = [&](int i, int j, int kk, bool boundary) {
     const long n = L_.idx(i, j, kk);
     const int gi[3] = {L_.offset[0] + i, L_.offset[1] + j, L_.offset[2] + kk};
@@ -819,6 +819,21 @@ void Solver::lagrangeStep(double dt) {
   }
   accelerateKernel(L_, L_.nodes(0), k, cs, f_.p_half.data(), f_.mass.data(), fe,
                    ext_mass_ ? f_.dm_ext.data() : nullptr, cu, v);
+  if (ext_pin_) {
+    // the hook's interface velocity (before the boundary conditions, which win); the ledger
+    // below books the momentum it adds as the hook's impulse, the corrector sees it
+    const Range3 r = L_.nodes(0);
+    for (int kk = r.lo[2]; kk < r.hi[2]; ++kk) {
+      for (int j = r.lo[1]; j < r.hi[1]; ++j) {
+        for (int i = r.lo[0]; i < r.hi[0]; ++i) {
+          const long n  = L_.idx(i, j, kk);
+          const double w = f_.pin_w[n];
+          if (w == 0) continue;
+          for (int d = 0; d < 3; ++d) v[d][n] += w * (f_.pin_v[d][n] - v[d][n]);
+        }
+      }
+    }
+  }
   boundaryVelocityAfterLagrange();
   ledgerLagrange(dt);
   const auto th = Clock::now();
@@ -1171,6 +1186,24 @@ void Solver::setExternalNodalMass(const double* dm) {
     }
   }
   ext_mass_ = true;
+}
+
+void Solver::setInterfaceVelocity(const double* w, const double* vt) {
+  if (f_.pin_w.empty()) {
+    f_.pin_w.assign(L_.size, 0.0);
+    for (int d = 0; d < 3; ++d) f_.pin_v[d].assign(L_.size, 0.0);
+  }
+  long m = 0;
+  for (int k = 0; k <= L_.n[2]; ++k) {
+    for (int j = 0; j <= L_.n[1]; ++j) {
+      for (int i = 0; i <= L_.n[0]; ++i, ++m) {
+        const long n = L_.idx(i, j, k);
+        f_.pin_w[n]  = w[m];
+        for (int d = 0; d < 3; ++d) f_.pin_v[d][n] = vt[3 * m + d];
+      }
+    }
+  }
+  ext_pin_ = true;
 }
 
 void Solver::cellStress(double* out) {

@@ -115,6 +115,10 @@ public:
   LocalBlock localBlock() const;
   void setExternalNodalForce(const double* f);   ///< 3 per owned node, N
   void setExternalNodalMass(const double* dm);   ///< 1 per owned node, kg
+  /// Interface velocity for the next step (coupling_hook.hpp (a')): after the Lagrange step's
+  /// velocity update every owned node takes v <- v + w (v_target - v); w 1 per owned node in
+  /// [0, 1], v_target 3 per owned node, m/s.
+  void setInterfaceVelocity(const double* w, const double* v_target);
   void cellStress(double* out);                  ///< 6 per owned cell, Pa (refreshes EOS)
   void cellDensity(double* out) const;           ///< kg/m^3
   void nodeVelocity(double* out) const;          ///< 3 per owned node, m/s
@@ -188,7 +192,7 @@ private:
   double time_ = 0, end_time_ = 0, last_dt_ = 0;
   long steps_ = 0;
   bool fresh_ = false;       ///< p, c, q are those of the current state
-  bool ext_force_ = false, ext_mass_ = false;
+  bool ext_force_ = false, ext_mass_ = false, ext_pin_ = false;
   DtResult limiter_;
   int limiter_rank_ = 0;
   std::array<int, 3> limiter_cell_{};

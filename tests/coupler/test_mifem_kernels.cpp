@@ -4,6 +4,7 @@
 // and angular momentum of the coupling force.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -754,4 +755,102 @@ TEST(MifemKernels, CellQuadratureCancelsTheBackgroundStressInCoveredCells) {
   std::printf("covered cells: |(F - f_int(sigma^A)) + f_int(sigma^L)| = %.3e N (|f_int| up to "
               "%.3e N)\n", worst, scale);
   EXPECT_LT(worst, 1e-9 * scale);
+}
+
+TEST(MifemKernels, InterfaceVelocityIsTheBodysOnAndInsideItsSurfaceAndContinuousInItsPosition) {
+  // an axis-aligned box body with an affine velocity field v(x) = b + A x and a uniform
+  // acceleration, moved in time by v_shift: on and inside its surface (edges and corners too)
+  // the weight is 1 and the target is the field at the node (the trilinear element reproduces
+  // it exactly); within half a cell outside, the weight is the smoothstep ramp of the distance
+  // and the target the field at the nearest point of the box; further out 0. Moving the body
+  // by 1e-4 of a cell changes the weights by the ramp's 1e-7, not by a switch.
+  const GridGeom g = grid();
+  const double A[3][3] = {{2.0, -1.0, 0.5}, {0.3, 1.5, -2.0}, {1.0, 0.0, -0.7}};
+  const double b[3] = {10.0, -4.0, 2.5}, acc[3] = {1e3, -5e2, 2e2}, vs = 1e-4;
+  auto field = [&](const double* x, double* v) {
+    for (int d = 0; d < 3; ++d)
+      v[d] = b[d] + A[d][0] * x[0] + A[d][1] * x[1] + A[d][2] * x[2] + vs * acc[d];
+  };
+  auto run = [&](double shift, std::vector<double>& wgt, std::vector<double>& tgt,
+                 double& worst_in, double& worst_band, long& n_in, long& n_band, long& n_out) {
+    // faces 0.3 and 0.7 cells off the grid's nodes in x, on nodes in y and z
+    const double lo[3] = {-0.47 + shift, -0.3, -0.2}, hi[3] = {0.33 + shift, 0.3, 0.2};
+    BoxMesh m(lo, hi, 8, 6, 4);
+    Win win(g);
+    std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems(), 0),
+        rho(m.elems(), 2700);
+    for (size_t i = 0; i < m.nodes(); ++i) {
+      for (int d = 0; d < 3; ++d) {
+        v[3 * i + d] = b[d] + A[d][0] * m.x[3 * i] + A[d][1] * m.x[3 * i + 1] +
+                       A[d][2] * m.x[3 * i + 2];
+        a[3 * i + d] = acc[d];
+      }
+    }
+    KernelCounts c;
+    Samples s = sample(m, v, a, es, rho, 2, c);
+    depositBody(g, win.w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
+                s.sig.data(), s.ext.data(), c);
+    const long nn = win.w.nodes();
+    wgt.assign(nn, -1), tgt.assign(3 * nn, 0);
+    std::vector<double> scratch(4 * nn);
+    interfaceVelocity(g, win.w, m.elems(), m.hex.data(), nullptr, m.x.data(), v.data(), a.data(),
+                      vs, wgt.data(), tgt.data(), scratch.data());
+    worst_in = worst_band = 0, n_in = n_band = n_out = 0;
+    for (long n = 0; n < nn; ++n) {
+      double x[3], e[3];
+      win.nodePos(g, n, x);
+      bool inside = true;
+      double out = 0;  // distance outside the box
+      for (int d = 0; d < 3; ++d) {
+        inside = inside && x[d] >= lo[d] - 1e-12 && x[d] <= hi[d] + 1e-12;
+        const double o = std::max({lo[d] - x[d], x[d] - hi[d], 0.0});
+        out += o * o;
+      }
+      out = std::sqrt(out);
+      EXPECT_GE(wgt[n], 0.0);
+      EXPECT_LE(wgt[n], 1.0);
+      if (inside) {
+        ++n_in;
+        EXPECT_EQ(wgt[n], 1.0) << "node " << n << " inside";
+        field(x, e);
+        for (int d = 0; d < 3; ++d) worst_in = std::max(worst_in, std::abs(tgt[3 * n + d] - e[d]));
+      } else if (out >= 0.05 - 1e-12) {
+        ++n_out;
+        EXPECT_EQ(wgt[n], 0.0) << "node " << n << " half a cell or more outside";
+      } else if (wgt[n] > 0) {
+        ++n_band;
+        // the nearest point of the box: the field there
+        double xc[3];
+        for (int d = 0; d < 3; ++d) xc[d] = std::clamp(x[d], lo[d], hi[d]);
+        field(xc, e);
+        for (int d = 0; d < 3; ++d)
+          worst_band = std::max(worst_band, std::abs(tgt[3 * n + d] - e[d]));
+        const double s = out / 0.05;
+        EXPECT_NEAR(wgt[n], 1 - s * s * (3 - 2 * s), 1e-9);
+      }
+    }
+  };
+  std::vector<double> w0, t0, w1, t1;
+  double in0, band0, in1, band1;
+  long ni, nb, no;
+  run(0.0, w0, t0, in0, band0, ni, nb, no);
+  std::printf("interface velocity: %ld nodes inside (target error %.2e m/s), %ld outside, "
+              "%ld in the ramp (%.2e m/s)\n", ni, in0, no, nb, band0);
+  EXPECT_GT(ni, 100);
+  EXPECT_LT(in0, 1e-9);
+  EXPECT_LT(band0, 1e-9);
+  // every face on grid nodes (x from -0.4 to 0.4), then moved by 1e-4 of a cell in x: the
+  // nodes on the x- face are inside, those on the x+ face 1e-5 m outside
+  run(0.07, w0, t0, in0, band0, ni, nb, no);
+  EXPECT_LT(in0, 1e-9);
+  run(0.07 - 1e-5, w1, t1, in1, band1, ni, nb, no);
+  double dw = 0;
+  for (size_t n = 0; n < w0.size(); ++n) {
+    dw = std::max(dw, std::abs(w1[n] - w0[n]));
+  }
+  std::printf("faces on grid nodes, moved out by 1e-4 of a cell: largest weight change %.2e\n",
+              dw);
+  EXPECT_LT(dw, 1e-6);  // smoothstep: 3 (1e-4 / 0.5)^2 = 1.2e-7
+  EXPECT_LT(in1, 1e-9);
+  EXPECT_LT(band1, 1e-9);
 }

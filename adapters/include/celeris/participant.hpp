@@ -20,7 +20,9 @@
 //   euler    (grid): writes cell_stress (6/cell), cell_density, node_velocity (3/node),
 //                    cell_energy (J/kg, specific internal) and node_mass (kg, without the
 //                    coupler's increment) -- the last two are sent only when needsTotals();
-//                    reads  node_force (3/node), node_mass_increment, cell_artificial_fraction.
+//                    reads  node_force (3/node), node_mass_increment, cell_artificial_fraction,
+//                    and with coupling.interface_velocity: pin node_pin_weight (1/node, in
+//                    [0, 1]) and node_pin_velocity (3/node, m/s) (docs/coupling.md).
 //   lagrange (mesh): writes node_position, node_velocity, node_acceleration (3/node),
 //                    element_stress (6/element), element_density, node_mass (sent only
 //                    when needsTotals()); reads node_force (3/node), and with
