@@ -22,10 +22,11 @@ SpecPtr couplingSpec() {
           "mIFEM force integral: per background cell with its one-point rule on the body's "
           "deposit (cell), or at the k^3 sample points (sample)"),
       opt("interface_velocity", oneOf({"relax", "pin"}), "relax",
-          "background velocity at the body's surface: relaxed towards the body's by the "
-          "direct forcing of the covered cells (relax), or also set to the body's velocity after "
-          "each background step on and inside the surface, smoothly to half a cell outside "
-          "(pin; docs/coupling.md, \"Interface velocity\")"),
+          "background velocity at the body's surface: relaxed towards the body's by the direct "
+          "forcing of every covered cell, a fixed fraction per step (relax; first order in time "
+          "at best), or set to the body's after each background step on and inside the surface, "
+          "smoothly to half a cell outside, with the direct forcing only on the nodes so set "
+          "(pin: second order with css-offset; docs/coupling.md, \"Interface velocity\")"),
       opt("transport", oneOf({"ipc", "tcp"}), "ipc",
           "ZeroMQ transport: ipc:// in the run directory, or tcp:// on 127.0.0.1"),
       opt("port", integer(0, 65535), "0", "tcp port; 0 picks a free one"),

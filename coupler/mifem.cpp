@@ -39,8 +39,9 @@ public:
         bg.node_pin_velocity.assign(3 * nn, 0.0);
         bg.pin_scratch.assign(nn, 0.0);
       }
-      // the body's velocity at the time level of the force (v + v_shift a): t^{n+1/2} under
-      // css (v^{n+1/2} as it is), t^{n+1/2} of the background's new level under css-offset
+      // the body's velocity at the time level of the force (v + v_shift a): under css its
+      // v^{n+1/2} for the background's t^{n+1} (half a step behind, as the scheme's traction),
+      // under css-offset v^{n+1/2} from v^{n-1/2} + dt a^{n-1}, the background's new level
       interfaceVelocity(bg.geom, w, body.elems(), body.hex8.data(), body.alive.data(),
                         body.x.data(), body.v.data(), body.a.data(), v_shift,
                         bg.node_pin_weight.data(), bg.node_pin_velocity.data(),

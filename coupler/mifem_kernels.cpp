@@ -873,55 +873,68 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
     }
   }
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
-  //    and the body's velocity there (into target); a node inside an element is done
-  for (size_t e = 0; e < n_elem; ++e) {
-    if (alive && !alive[e]) continue;
-    double X[24], lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    for (int c = 0; c < 8; ++c) {
-      const double* p = x + 3 * hex8[8 * e + c];
-      for (int d = 0; d < 3; ++d) {
-        X[3 * c + d] = p[d];
-        lo[d]        = std::fmin(lo[d], p[d]);
-        hi[d]        = std::fmax(hi[d], p[d]);
+  //    and the body's velocity there (into target). Two passes: the nodes within each
+  //    element's box first (most are inside it: located once), then the boxes grown by delta
+  //    for the nodes still outside, skipping an element whose box is farther than the best
+  //    distance so far (the clamped point lies in the element, hence in its box)
+  for (int pass = 0; pass < 2; ++pass) {
+    const double grow = pass == 0 ? 0.0 : delta;
+    for (size_t e = 0; e < n_elem; ++e) {
+      if (alive && !alive[e]) continue;
+      double X[24], lo[3] = {INFINITY, INFINITY, INFINITY},
+                    hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+      for (int c = 0; c < 8; ++c) {
+        const double* p = x + 3 * hex8[8 * e + c];
+        for (int d = 0; d < 3; ++d) {
+          X[3 * c + d] = p[d];
+          lo[d]        = std::fmin(lo[d], p[d]);
+          hi[d]        = std::fmax(hi[d], p[d]);
+        }
       }
-    }
-    long r0[3], r1[3];
-    bool empty = false;
-    for (int d = 0; d < 3; ++d) {
-      const double a0 = std::ceil((lo[d] - delta - g.lower[d]) / g.h[d]);
-      const double a1 = std::floor((hi[d] + delta - g.lower[d]) / g.h[d]);
-      r0[d] = std::max<long>(w.lo[d], static_cast<long>(a0));
-      r1[d] = std::min<long>(w.hi[d], static_cast<long>(a1));
-      empty = empty || r1[d] < r0[d];
-    }
-    if (empty) continue;
-    for (long gk = r0[2]; gk <= r1[2]; ++gk) {
-      for (long gj = r0[1]; gj <= r1[1]; ++gj) {
-        for (long gi = r0[0]; gi <= r1[0]; ++gi) {
-          const long n = w.node(gi, gj, gk);
-          if (n < 0 || !(scratch[n] > 0)) continue;  // not to locate, or found inside already
-          const double xn[3] = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
-                                g.lower[2] + gk * g.h[2]};
-          double xi[3];
-          if (!inverseMap(X, xn, xi)) continue;  // another element is nearer
-          for (int d = 0; d < 3; ++d) xi[d] = std::fmax(-1.0, std::fmin(1.0, xi[d]));
-          double xc[3] = {0, 0, 0}, vc[3] = {0, 0, 0};
-          for (int c = 0; c < 8; ++c) {
-            const double N = 0.125 * (1 + kXi[c] * xi[0]) * (1 + kEta[c] * xi[1]) *
-                             (1 + kZeta[c] * xi[2]);
-            const int64_t b = hex8[8 * e + c];
+      long r0[3], r1[3];
+      bool empty = false;
+      for (int d = 0; d < 3; ++d) {
+        const double a0 = std::ceil((lo[d] - grow - g.lower[d]) / g.h[d] - 1e-9);
+        const double a1 = std::floor((hi[d] + grow - g.lower[d]) / g.h[d] + 1e-9);
+        r0[d] = std::max<long>(w.lo[d], static_cast<long>(a0));
+        r1[d] = std::min<long>(w.hi[d], static_cast<long>(a1));
+        empty = empty || r1[d] < r0[d];
+      }
+      if (empty) continue;
+      for (long gk = r0[2]; gk <= r1[2]; ++gk) {
+        for (long gj = r0[1]; gj <= r1[1]; ++gj) {
+          for (long gi = r0[0]; gi <= r1[0]; ++gi) {
+            const long n = w.node(gi, gj, gk);
+            if (n < 0 || !(scratch[n] > 0)) continue;  // not to locate, or found inside already
+            const double xn[3] = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
+                                  g.lower[2] + gk * g.h[2]};
+            double db = 0;  // distance to the element's box
             for (int d = 0; d < 3; ++d) {
-              xc[d] += N * x[3 * b + d];
-              vc[d] += N * (v[3 * b + d] + v_shift * a[3 * b + d]);
+              const double o = std::fmax(std::fmax(lo[d] - xn[d], xn[d] - hi[d]), 0.0);
+              db += o * o;
             }
-          }
-          double dd = std::sqrt((xc[0] - xn[0]) * (xc[0] - xn[0]) +
-                                (xc[1] - xn[1]) * (xc[1] - xn[1]) +
-                                (xc[2] - xn[2]) * (xc[2] - xn[2]));
-          if (dd <= 1e-12 * hmin) dd = 0;
-          if (dd < scratch[n]) {
-            scratch[n] = dd;
-            for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+            if (db > 0 && std::sqrt(db) >= scratch[n]) continue;
+            double xi[3];
+            if (!inverseMap(X, xn, xi)) continue;  // another element is nearer
+            for (int d = 0; d < 3; ++d) xi[d] = std::fmax(-1.0, std::fmin(1.0, xi[d]));
+            double xc[3] = {0, 0, 0}, vc[3] = {0, 0, 0};
+            for (int c = 0; c < 8; ++c) {
+              const double N = 0.125 * (1 + kXi[c] * xi[0]) * (1 + kEta[c] * xi[1]) *
+                               (1 + kZeta[c] * xi[2]);
+              const int64_t b = hex8[8 * e + c];
+              for (int d = 0; d < 3; ++d) {
+                xc[d] += N * x[3 * b + d];
+                vc[d] += N * (v[3 * b + d] + v_shift * a[3 * b + d]);
+              }
+            }
+            double dd = std::sqrt((xc[0] - xn[0]) * (xc[0] - xn[0]) +
+                                  (xc[1] - xn[1]) * (xc[1] - xn[1]) +
+                                  (xc[2] - xn[2]) * (xc[2] - xn[2]));
+            if (dd <= 1e-12 * hmin) dd = 0;
+            if (dd < scratch[n]) {
+              scratch[n] = dd;
+              for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+            }
           }
         }
       }

@@ -63,9 +63,14 @@ def launch_acoustic(scene, out: Path) -> None:
             "lagrange": [str(executable("lagrange"))] + common,
             "acoustic": [sys.executable, str(HERE / "acoustic_grid.py"), "--scene", str(path),
                          "--endpoint", ep, "--out", str(out)] + AMPLITUDE_ARG}
-    procs = {k: subprocess.Popen(c, stdout=open(out / "log" / f"{k}.log", "w"),
-                                 stderr=subprocess.STDOUT) for k, c in cmds.items()}
-    codes = {k: p.wait(timeout=3600) for k, p in procs.items()}
+    logs = {k: open(out / "log" / f"{k}.log", "w") for k in cmds}
+    try:
+        procs = {k: subprocess.Popen(c, stdout=logs[k], stderr=subprocess.STDOUT)
+                 for k, c in cmds.items()}
+        codes = {k: p.wait(timeout=3600) for k, p in procs.items()}
+    finally:
+        for f in logs.values():
+            f.close()
     if any(codes.values()):
         raise RuntimeError(f"acoustic background run in {out} failed: {codes}")
 

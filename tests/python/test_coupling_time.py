@@ -35,14 +35,16 @@ pytestmark = pytest.mark.skipif(
     reason="the coupled executables are not built")
 
 SHORT = {"scene.end_time": 12e-6, "output.every": 12e-6}  # the pulse half through the slab
+PIN = {**SHORT, "coupling.interface_velocity": "pin"}  # strong velocity continuity
 SAFETY = (0.8, 0.4, 0.2)
 
 
 @pytest.fixture(scope="module")
 def pulse_runs(tmp_path_factory):
-    """Both schemes at dt_safety 0.8, 0.4, 0.2 (170, 340, 680 coupled steps)."""
+    """Both schemes at dt_safety 0.8, 0.4, 0.2 (170, 340, 680 coupled steps), with
+    coupling.interface_velocity: pin."""
     root = tmp_path_factory.mktemp("pulse")
-    return {s: {dt: tc.run(s, dt, root, SHORT) for dt in SAFETY} for s in ("css", "css-offset")}
+    return {s: {dt: tc.run(s, dt, root, PIN) for dt in SAFETY} for s in ("css", "css-offset")}
 
 
 def test_pulse_through_a_slab_matches_layered_acoustics(pulse_runs):
@@ -56,26 +58,57 @@ def test_pulse_through_a_slab_matches_layered_acoustics(pulse_runs):
 
 
 def test_time_convergence_of_the_schemes(pulse_runs):
-    """Halving dt at a fixed grid: the successive differences |r(dt) - r(dt/2)| (Richardson;
-    no reference run needed) shrink about 2x with css (first order), and css-offset's are
-    several times smaller. css-offset's ratio is not the 4 of a second-order scheme (measured
-    1.8-2.1 here, falling below 1.5 at smaller steps): the direct forcing of the background
-    near the body's faces relaxes by a fixed fraction per step, and partially covered cells
-    add an error per step that does not shrink with dt; the linear piston model shows the
-    same; docs/coupling.md, "Time convergence"."""
+    """Halving dt at a fixed grid (coupling.interface_velocity: pin): the
+    successive differences |r(dt) - r(dt/2)| (Richardson; no reference run needed) shrink 2x
+    with css (first order), and css-offset's are several times smaller. With celeris-euler as
+    the background css-offset's fluid differences also shrink about 2x: celeris-euler's own
+    Lagrange + remap step is first order in time (without a body too) and is now the larger
+    error; the coupling's own order shows with a second-order background (next test) and in the
+    body's displacement. docs/coupling.md, "Time convergence"."""
     diff = {s: [tc.errors(pulse_runs[s][a], pulse_runs[s][b]) for a, b in zip(SAFETY, SAFETY[1:])]
             for s in pulse_runs}
-    ratio = {s: {k: diff[s][0][k] / diff[s][1][k] for k in ("u", "p")} for s in diff}
+    ratio = {s: {k: diff[s][0][k] / diff[s][1][k] for k in ("u", "p", "d")} for s in diff}
     for s in diff:
         print(f"{s}: |r(0.8) - r(0.4)| velocity {diff[s][0]['u']:.2e} pressure "
-              f"{diff[s][0]['p']:.2e}; |r(0.4) - r(0.2)| velocity {diff[s][1]['u']:.2e} pressure "
-              f"{diff[s][1]['p']:.2e}; ratios velocity {ratio[s]['u']:.2f}, pressure "
-              f"{ratio[s]['p']:.2f}")
+              f"{diff[s][0]['p']:.2e} displacement {diff[s][0]['d']:.2e}; |r(0.4) - r(0.2)| "
+              f"velocity {diff[s][1]['u']:.2e} pressure {diff[s][1]['p']:.2e} displacement "
+              f"{diff[s][1]['d']:.2e}; ratios velocity {ratio[s]['u']:.2f}, pressure "
+              f"{ratio[s]['p']:.2f}, displacement {ratio[s]['d']:.2f}")
     for k in ("u", "p"):
-        assert 1.7 < ratio["css"][k] < 2.6, ratio
+        assert 1.7 < ratio["css"][k] < 2.3, ratio
         assert ratio["css-offset"][k] > 1.5, ratio
         for level in (0, 1):
             assert diff["css-offset"][level][k] < 0.5 * diff["css"][level][k], (level, k)
+    # the body's displacement: css-offset second order (4.04), css first (2.06)
+    assert ratio["css-offset"]["d"] >= 3.5 and 1.8 < ratio["css"]["d"] < 2.3, ratio
+
+
+@pytest.fixture(scope="module")
+def acoustic_runs(tmp_path_factory):
+    """Both schemes at dt_safety 0.8, 0.4, 0.2 with the second-order linear-acoustics
+    background (benchmarks/coupler/acoustic_grid.py) in celeris-euler's place, with pin."""
+    root = tmp_path_factory.mktemp("pulse-acoustic")
+    return {s: {dt: tc.run(s, dt, root, PIN, background="acoustic") for dt in SAFETY}
+            for s in ("css", "css-offset")}
+
+
+def test_coupling_is_first_order_with_css_and_second_with_css_offset(acoustic_runs):
+    """With a second-order background the coupling's own order shows: halving dt reduces the
+    successive differences 4x with css-offset and 2x with css (measured 3.9-4.0 and 2.0 down
+    to dt_safety 0.05 at 20 us, docs/coupling.md). With coupling.interface_velocity: relax
+    css-offset gave 2.0 here, then less than 1 below dt_safety 0.1."""
+    diff = {s: [tc.errors(acoustic_runs[s][a], acoustic_runs[s][b])
+                for a, b in zip(SAFETY, SAFETY[1:])] for s in acoustic_runs}
+    ratio = {s: {k: diff[s][0][k] / diff[s][1][k] for k in ("u", "p")} for s in diff}
+    for s in diff:
+        e = tc.errors(acoustic_runs[s][0.2], tc.exact_of(acoustic_runs[s][0.2]))
+        print(f"{s}, acoustic background: |r(0.8) - r(0.4)| velocity {diff[s][0]['u']:.2e}, "
+              f"|r(0.4) - r(0.2)| {diff[s][1]['u']:.2e}; ratios velocity {ratio[s]['u']:.2f}, "
+              f"pressure {ratio[s]['p']:.2f}; at dt_safety 0.2 against the exact solution "
+              f"velocity {e['u']:.2e}, pressure {e['p']:.2e}, displacement {e['d']:.2e}")
+    for k in ("u", "p"):
+        assert ratio["css-offset"][k] >= 3.5, ratio
+        assert 1.8 < ratio["css"][k] < 2.2, ratio
 
 
 def test_linear_model_separates_the_scheme_from_the_interface_treatment():
