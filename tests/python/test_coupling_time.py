@@ -197,7 +197,7 @@ def test_two_lagrange_ranks_agree_with_one(pulse_runs, tmp_path):
     the surface, the ranks sum the traction): the same run as on one rank, to round-off (the
     element force sums are reduced in rank order; measured bitwise identical)."""
     one = pulse_runs["css-offset"][0.8]
-    two = tc.run("css-offset", 0.8, tmp_path, {**SHORT, "lagrange.ranks": 2})
+    two = tc.run("css-offset", 0.8, tmp_path, {**PIN, "lagrange.ranks": 2})
     summary = tmp_path / "euler-css-offset-0.8" / "log" / "lagrange.summary.json"
     lag = json.loads(summary.read_text())
     assert lag["ranks"] == 2
