@@ -10,14 +10,18 @@ a much smaller step on the same grid, and the error against the exact layered-ac
 (cells the body does not cover) and the body's displacement (whole-step quantities of both
 solvers; the body's output velocity is a half-step one). Errors are RMS relative to the field's
 largest value; ratios of successive errors and the observed order log2(ratio). Measured
-(docs/coupling.md, "Time convergence"): css 2.0, css-offset 2.07 then 1.2; below dt_safety 0.1
-an error per step that does not shrink with dt dominates, so the fine-step "reference" is worse
-than a moderate step. --background acoustic swaps celeris-euler for a second-order linear
+(docs/coupling.md, "Time convergence"): with coupling.interface_velocity: relax (the default)
+css 2.0, css-offset 2.07 then 1.2, and below dt_safety 0.1 an error per step that does not
+shrink with dt dominates (the fine-step "reference" is worse than a moderate step); with
+--set coupling.interface_velocity=pin css 1.96-2.00 and css-offset 3.6-3.9 (acoustic background,
+and the body's displacement with celeris-euler; the fluid's 1.98 with celeris-euler, whose own
+step is first order in time) down to dt_safety 0.025. --background acoustic swaps celeris-euler for a second-order linear
 acoustics participant (acoustic_grid.py); benchmarks/coupler/piston_convergence.py is the same
 study on the linear model of the coupled step.
 
     CELERIS_BUILD_DIR=build-x .venv/bin/python benchmarks/coupler/time_convergence.py \
-        [--safety 0.8 0.4 0.2 0.1] [--reference 0.0125] [--schemes css css-offset]
+        [--safety 0.8 0.4 0.2 0.1] [--reference 0.0125] [--schemes css css-offset] \
+        [--background euler|acoustic] [--set coupling.interface_velocity=pin]
 """
 
 from __future__ import annotations
