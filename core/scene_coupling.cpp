@@ -27,6 +27,12 @@ SpecPtr couplingSpec() {
           "neighbours are covered too, left out of the background's nodal forces, the coupler "
           "adding only the body's stress there (exclude: light bodies with added mass, "
           "docs/stability.md)"),
+      opt("interface_velocity", oneOf({"relax", "pin"}), "relax",
+          "background velocity at the body's surface: relaxed towards the body's by the direct "
+          "forcing of every covered cell, a fixed fraction per step (relax; first order in time "
+          "at best), or set to the body's after each background step on and inside the surface, "
+          "smoothly to half a cell outside, with the direct forcing only on the nodes so set "
+          "(pin: second order with css-offset; docs/coupling.md, \"Interface velocity\")"),
       opt("transport", oneOf({"ipc", "tcp"}), "ipc",
           "ZeroMQ transport: ipc:// in the run directory, or tcp:// on 127.0.0.1"),
       opt("port", integer(0, 65535), "0", "tcp port; 0 picks a free one"),
@@ -59,6 +65,7 @@ CouplingSpec couplingFrom(const YAML::Node& n) {
   c.samples            = n["samples"].as<int>();
   c.quadrature         = n["quadrature"].as<std::string>();
   c.artificial_stress  = n["artificial_stress"].as<std::string>();
+  c.interface_velocity = n["interface_velocity"].as<std::string>();
   c.transport          = n["transport"].as<std::string>();
   c.port               = n["port"].as<int>();
   c.connect_timeout    = n["connect_timeout"].as<double>();

@@ -119,9 +119,15 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
 /// P + v_shift Q to move the body's velocities in time). It is the
 /// integral of DESIGN §3 cell by cell, as the background integrates its own forces: in a covered
 /// cell the background's stress cancels exactly and M + dM is the body's lumped mass.
-/// With `background_stress` false the V^A_c sigma_c term is left out: the background itself
-/// scales its cells' stress by 1 - fraction (coupling.artificial_stress: exclude).
+/// `inertia_weight` (per window node, may be null = 1) scales each node's share of the inertial
+/// term (coupling.interface_velocity: pin passes the interface weights: a node the background
+/// pins gets the direct forcing, a fluid node outside the body is not pulled towards the body's
+/// velocity by a fixed fraction per step; the stress and mass terms are unchanged).
+/// With `background_stress` false the V^A_c sigma_c term is left out in the interior of the
+/// artificial domain, where the background leaves its own stress out of its forces
+/// (coupling.artificial_stress: exclude).
 void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0,
+                        const double* inertia_weight = nullptr,
                         bool background_stress = true) noexcept;
 
 /// Stress of cell `c` (local window index) for interpolation: its own when the cell is mostly
@@ -156,5 +162,18 @@ void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx
                    const double* sw, const double* sv, const double* sa, const double* srho,
                    const double* ssig, double dt, KernelCounts& counts,
                    bool background_stress = true) noexcept;
+
+/// Strong velocity continuity at the body's surface (coupling.interface_velocity: pin;
+/// docs/coupling.md, "Interface velocity"): per window node a weight in [0, 1] and the body's
+/// velocity there (v + v_shift a, the time level of the force), which the background imposes as
+/// v <- v + weight (target - v) after its velocity update. Every node with some body in its
+/// cells (w.fraction > 0) is located in the nearest alive element (Newton inverse map of the
+/// trilinear hex, natural coordinates clamped into it): the target is the body's velocity there
+/// by the element's shape functions (exact for an affine field), the weight 1 on and inside the
+/// surface and 1 - smoothstep(d / (h/2)) at a distance d outside it (0 from half a cell out), so
+/// it is continuous in the body's position. `scratch` holds 1 double per window node.
+void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
+                       const uint8_t* alive, const double* x, const double* v, const double* a,
+                       double v_shift, double* weight, double* target, double* scratch) noexcept;
 
 }  // namespace celeris::coupler

@@ -10,14 +10,18 @@ a much smaller step on the same grid, and the error against the exact layered-ac
 (cells the body does not cover) and the body's displacement (whole-step quantities of both
 solvers; the body's output velocity is a half-step one). Errors are RMS relative to the field's
 largest value; ratios of successive errors and the observed order log2(ratio). Measured
-(docs/coupling.md, "Time convergence"): css 2.0, css-offset 2.07 then 1.2; below dt_safety 0.1
-an error per step that does not shrink with dt dominates, so the fine-step "reference" is worse
-than a moderate step. --background acoustic swaps celeris-euler for a second-order linear
+(docs/coupling.md, "Time convergence"): with coupling.interface_velocity: relax (the default)
+css 2.0, css-offset 2.07 then 1.2, and below dt_safety 0.1 an error per step that does not
+shrink with dt dominates (the fine-step "reference" is worse than a moderate step); with
+--set coupling.interface_velocity=pin css 1.96-2.00 and css-offset 3.6-3.9 (acoustic background,
+and the body's displacement with celeris-euler; the fluid's 1.98 with celeris-euler, whose own
+step is first order in time) down to dt_safety 0.025. --background acoustic swaps celeris-euler for a second-order linear
 acoustics participant (acoustic_grid.py); benchmarks/coupler/piston_convergence.py is the same
 study on the linear model of the coupled step.
 
     CELERIS_BUILD_DIR=build-x .venv/bin/python benchmarks/coupler/time_convergence.py \
-        [--safety 0.8 0.4 0.2 0.1] [--reference 0.0125] [--schemes css css-offset]
+        [--safety 0.8 0.4 0.2 0.1] [--reference 0.0125] [--schemes css css-offset] \
+        [--background euler|acoustic] [--set coupling.interface_velocity=pin]
 """
 
 from __future__ import annotations
@@ -63,9 +67,14 @@ def launch_acoustic(scene, out: Path) -> None:
             "lagrange": [str(executable("lagrange"))] + common,
             "acoustic": [sys.executable, str(HERE / "acoustic_grid.py"), "--scene", str(path),
                          "--endpoint", ep, "--out", str(out)] + AMPLITUDE_ARG}
-    procs = {k: subprocess.Popen(c, stdout=open(out / "log" / f"{k}.log", "w"),
-                                 stderr=subprocess.STDOUT) for k, c in cmds.items()}
-    codes = {k: p.wait(timeout=3600) for k, p in procs.items()}
+    logs = {k: open(out / "log" / f"{k}.log", "w") for k in cmds}
+    try:
+        procs = {k: subprocess.Popen(c, stdout=logs[k], stderr=subprocess.STDOUT)
+                 for k, c in cmds.items()}
+        codes = {k: p.wait(timeout=3600) for k, p in procs.items()}
+    finally:
+        for f in logs.values():
+            f.close()
     if any(codes.values()):
         raise RuntimeError(f"acoustic background run in {out} failed: {codes}")
 
@@ -197,6 +206,9 @@ def main() -> int:
                     help="pulse amplitude, Pa (acoustic background only: celeris-euler reads "
                          "the painted scene); the body's displacement, hence its partial "
                          "covering of the fluid cells next to its faces, scales with it")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a scene override for every run, e.g. "
+                         "coupling.interface_velocity=pin (repeatable)")
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--keep", type=Path, help="keep the runs in this directory")
     args = ap.parse_args()
@@ -206,15 +218,21 @@ def main() -> int:
         pulse.AMPLITUDE = args.amplitude
         global AMPLITUDE_ARG
         AMPLITUDE_ARG = ["--amplitude", repr(args.amplitude)]
+    extra = {}
+    for kv in args.set:
+        key, _, value = kv.partition("=")
+        extra[key] = value
     root = args.keep or Path(tempfile.mkdtemp(prefix="celeris-timeconv-"))
     print(f"acoustic pulse through a slab (Z_L/Z_E = {pulse.Z_L / pulse.Z_E:.2f}), background "
           f"{args.background}, amplitude {pulse.AMPLITUDE:g} Pa, grid "
           f"{pulse.CELLS} cells, slab {pulse.SLAB_CELLS} elements, t_end = {pulse.END_TIME:g} s; "
-          f"dt_safety {args.safety}, reference {args.reference}")
+          f"dt_safety {args.safety}, reference {args.reference}"
+          + (f", overrides {extra}" if extra else ""))
     results = {}
     for scheme in args.schemes:
-        ref = run(scheme, args.reference, root, background=args.background)
-        runs = [(s, run(scheme, s, root, background=args.background)) for s in args.safety]
+        ref = run(scheme, args.reference, root, extra, background=args.background)
+        runs = [(s, run(scheme, s, root, extra, background=args.background))
+                for s in args.safety]
         ex = exact_of(ref)
         print(f"\n{scheme}: reference run {ref['steps']} steps ({ref['wall']:.1f} s); runs "
               + ", ".join(f"{r['steps']} steps" for _, r in runs))
