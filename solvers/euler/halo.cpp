@@ -82,59 +82,72 @@ void Halo::fillPhysical(int d, int side, const HaloField& f) {
   const int n  = L_.n[d];
   const long sd = L_.stride[d], sa = L_.stride[a];
   const scene::EulerBoundary& bc = bc_[2 * d + side];
+  // The ghost entries of one row along d (per layer g and component): a copy of entry `src`
+  // times `sign`, or `value` (src < 0); indices along d.
+  struct Ghost {
+    double* x;
+    int dst, src;
+    double sign, value;
+  };
+  Ghost ghost[3 * kHalo];
+  int count = 0;
+  for (int g = 1; g <= kHalo; ++g) {
+    switch (f.kind) {
+      case HaloField::Kind::Cell: {
+        const bool mirror = bc.type == Type::Symmetry;
+        const int src     = mirror ? (side == 0 ? g - 1 : n - g) : (side == 0 ? 0 : n - 1);
+        ghost[count++]    = {f.a[0], side == 0 ? -g : n - 1 + g, src,
+                             mirror ? double(f.parity[d]) : 1.0, 0.0};
+        break;
+      }
+      case HaloField::Kind::Face:
+        // face index = lower face of a cell; faces 0..n are computed, the rest are ghosts
+        if (f.face_dir == d) {
+          ghost[count++] = {f.a[0], side == 0 ? -g : n + g, side == 0 ? 0 : n, 1.0, 0.0};
+        } else {
+          ghost[count++] = {f.a[0], side == 0 ? -g : n - 1 + g, -1, 1.0, 0.0};
+        }
+        break;
+      case HaloField::Kind::Node:
+        for (int c = 0; c < 3; ++c) {
+          const int dst = side == 0 ? -g : n + g;
+          if (bc.type == Type::Symmetry) {
+            ghost[count++] = {f.a[c], dst, side == 0 ? g : n - g, c == d ? -1.0 : 1.0, 0.0};
+          } else if (bc.type == Type::Outflow) {
+            ghost[count++] = {f.a[c], dst, side == 0 ? 0 : n, 1.0, 0.0};
+          } else {
+            ghost[count++] = {f.a[c], dst, -1, 1.0, bc.velocity[c]};
+          }
+        }
+        break;
+    }
+  }
+  // The innermost loop runs over contiguous entries: on the y and z faces a face row along a
+  // (x); on the x faces, whose face rows are strided, the ghosts of one row along x (adjacent).
   const int na = L_.padded[a];
   for (int jb = -kHalo; jb < L_.padded[b] - kHalo; ++jb) {
     std::array<int, 3> ix{};
     ix[a]           = -kHalo;
     ix[b]           = jb;
     ix[d]           = 0;
-    const long row0 = L_.idx(ix[0], ix[1], ix[2]);  // d-index 0 of this row
-    for (int g = 1; g <= kHalo; ++g) {
-      switch (f.kind) {
-        case HaloField::Kind::Cell: {
-          const int ghost = side == 0 ? -g : n - 1 + g;
-          int src         = side == 0 ? 0 : n - 1;
-          double sign     = 1.0;
-          if (bc.type == Type::Symmetry) {
-            src  = side == 0 ? g - 1 : n - g;
-            sign = f.parity[d];
-          }
-          double* x     = f.a[0];
-          const long go = row0 + ghost * sd, so = row0 + src * sd;
-          for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = sign * x[so + ja * sa];
-          break;
+    const long row0 = L_.idx(ix[0], ix[1], ix[2]);  // d-index 0 of this face row
+    if (d == 0) {
+      for (int ja = 0; ja < na; ++ja) {
+        const long r = row0 + ja * sa;
+        for (int m = 0; m < count; ++m) {
+          const Ghost& gh = ghost[m];
+          gh.x[r + gh.dst] = gh.src >= 0 ? gh.sign * gh.x[r + gh.src] : gh.value;
         }
-        case HaloField::Kind::Face: {
-          // face index = lower face of a cell; faces 0..n are computed, the rest are ghosts
-          double* x = f.a[0];
-          if (f.face_dir == d) {
-            const int ghost = side == 0 ? -g : n + g;
-            const int src   = side == 0 ? 0 : n;
-            const long go = row0 + ghost * sd, so = row0 + src * sd;
-            for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = x[so + ja * sa];
-          } else {
-            const long go = row0 + (side == 0 ? -g : n - 1 + g) * sd;
-            for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = 0.0;
-          }
-          break;
-        }
-        case HaloField::Kind::Node: {
-          const long go = row0 + (side == 0 ? -g : n + g) * sd;
-          for (int c = 0; c < 3; ++c) {
-            double* x = f.a[c];
-            if (bc.type == Type::Symmetry) {
-              const long so     = row0 + (side == 0 ? g : n - g) * sd;
-              const double sign = c == d ? -1.0 : 1.0;
-              for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = sign * x[so + ja * sa];
-            } else if (bc.type == Type::Outflow) {
-              const long so = row0 + (side == 0 ? 0 : n) * sd;
-              for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = x[so + ja * sa];
-            } else {
-              const double value = bc.velocity[c];
-              for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = value;
-            }
-          }
-          break;
+      }
+    } else {
+      for (int m = 0; m < count; ++m) {
+        const Ghost& gh = ghost[m];
+        double* x       = gh.x;
+        const long go = row0 + gh.dst * sd, so = row0 + gh.src * sd;
+        if (gh.src >= 0) {
+          for (int ja = 0; ja < na; ++ja) x[go + ja] = gh.sign * x[so + ja];
+        } else {
+          for (int ja = 0; ja < na; ++ja) x[go + ja] = gh.value;
         }
       }
     }

@@ -201,9 +201,47 @@ CELERIS_INLINE double jumpZ(const double* a, long i, long sy, long sz) noexcept 
 
 }  // namespace
 
-void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
-                           const ViscosityCoeffs& k, const double* const v[3], const double* rho,
-                           const double* c, double* theta, double* mu) noexcept {
+namespace {
+
+/// The CFL time step of cell i with the tensor viscosity (before the Courant factor): over the
+/// active directions the smallest of dx_d / (a_d + sqrt(a_d^2 + c^2)), a_d = kappa 2 mu / (rho
+/// dx_d) the viscous signal speed, and dx_d / |mean v_d| (advection). mu = m[i], also when the
+/// caller computed it in the same loop.
+CELERIS_INLINE double tensorCellDt(const double* __restrict vx, const double* __restrict vy,
+                                   const double* __restrict vz, long i, long sy, long sz,
+                                   double mu, double rho, double c, const double h[3],
+                                   const bool act[3], double tensor_kappa) noexcept {
+  constexpr double inf = std::numeric_limits<double>::infinity(), big = 1e300;
+  const double kq      = tensor_kappa * 2.0 * mu / rho;  // 2 mu / rho: a_d = kq / dx_d
+  const double c2      = c * c;
+  const double um[3]   = {
+      0.125 * ((vx[i] + vx[i + 1]) + (vx[i + sy] + vx[i + sy + 1]) +
+               (vx[i + sz] + vx[i + sz + 1]) + (vx[i + sz + sy] + vx[i + sz + sy + 1])),
+      0.125 * ((vy[i] + vy[i + 1]) + (vy[i + sy] + vy[i + sy + 1]) +
+               (vy[i + sz] + vy[i + sz + 1]) + (vy[i + sz + sy] + vy[i + sz + sy + 1])),
+      0.125 * ((vz[i] + vz[i + 1]) + (vz[i + sy] + vz[i + sy + 1]) +
+               (vz[i + sz] + vz[i + sz + 1]) + (vz[i + sz + sy] + vz[i + sz + sy + 1]))};
+  double t = inf;
+#pragma GCC unroll 3
+  for (int d = 0; d < 3; ++d) {
+    const double vs  = kq / h[d];
+    const double sig = vs + std::sqrt(vs * vs + c2);
+    const double ts  = h[d] / (sig > h[d] / big ? sig : h[d] / big);
+    const double au  = std::fabs(um[d]);
+    const double ta  = h[d] / (au > h[d] / big ? au : h[d] / big);
+    const double td  = ts < ta ? ts : ta;
+    t                = act[d] && td < t ? td : t;
+  }
+  return t;
+}
+
+/// The tensor viscosity on `r` and, with kDt, the time step (tensorCellDt, kappa 1) of the owned
+/// cells in the same loop: their minimum and the first cell attaining it in `dt`.
+template <bool kDt>
+void tensorViscosityLoop(const Layout& L, const Range3& r, const Geometry& g,
+                         const ViscosityCoeffs& k, const bool active[3], const double* const v[3],
+                         const double* rho, const double* c, double* theta, double* mu,
+                         DtResult* dt) noexcept {
   // Written out without lambdas (GCC vectorises these loops, not the captured form).
   const double ix = 1.0 / g.dx[0], iy = 1.0 / g.dx[1], iz = 1.0 / g.dx[2];
   const double hx = g.dx[0], hy = g.dx[1], hz = g.dx[2];
@@ -237,11 +275,19 @@ void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
   // a flat cell is its long side (h_z = 14 h_y in the seed): mu / rho = c1 c h_z made the step
   // 8x smaller (viscous signal along y). A shock has |theta| h / c >~ 1e-3.
   constexpr double tiny = 1e-200, kNoise = 1e-4;
+  constexpr double inf  = std::numeric_limits<double>::infinity();
   const double floor_per_c = kNoise / std::min(hx, std::min(hy, hz));
+  const double hh[3]       = {hx, hy, hz};
+  const bool act[3]        = {active[0], active[1], active[2]};
+  const int n0             = L.n[0];
+  double best              = inf;
+  long best_row            = -1;
   for (int kk = r.lo[2]; kk < r.hi[2]; ++kk) {
     for (int j = r.lo[1]; j < r.hi[1]; ++j) {
-      const long base = L.idx(0, j, kk);
-#pragma omp simd
+      const long base    = L.idx(0, j, kk);
+      const bool own_row = j >= 0 && j < L.n[1] && kk >= 0 && kk < L.n[2];
+      double row_min     = inf;
+#pragma omp simd reduction(min : row_min)
       for (int ii = r.lo[0]; ii < r.hi[0]; ++ii) {
         const long i    = base + ii;
         const double t  = th[i];
@@ -265,10 +311,82 @@ void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
         const double at  = std::fabs(t);
         const double keep = psi < 1.0 ? 1.0 - psi : 0.0;  // psi may round to just above 1
         const double val  = keep * rh[i] * l * (c2 * l * at + c1 * cc[i]);
-        m[i]             = comp ? val : 0.0;
+        const double mi   = comp ? val : 0.0;
+        m[i]              = mi;
+        if constexpr (kDt) {
+          const bool own  = own_row & (ii >= 0) & (ii < n0);
+          const double ti = tensorCellDt(vx, vy, vz, i, sy, sz, mi, rh[i], cc[i], hh, act, 1.0);
+          const double tm = own ? ti : inf;
+          row_min         = tm < row_min ? tm : row_min;
+        }
+      }
+      if (kDt && row_min < best) {
+        best     = row_min;
+        best_row = base;
       }
     }
   }
+  if constexpr (kDt) {
+    dt->dt   = best;
+    dt->cell = -1;
+    // the first cell of the first row attaining the minimum (the same arithmetic, scalar)
+    for (int ii = 0; ii < n0 && best_row >= 0; ++ii) {
+      const long i = best_row + ii;
+      if (tensorCellDt(vx, vy, vz, i, sy, sz, m[i], rh[i], cc[i], hh, act, 1.0) == best) {
+        dt->cell = i;
+        break;
+      }
+    }
+  }
+}
+
+/// Why cell res.cell limits the step res.dt: sound speed with viscosity (reason 0) or advection
+/// (1), and along which direction.
+void dtReason(const Layout& L, const Geometry& g, const bool active[3], const double* const v[3],
+              const double* rho, const double* c, const double* const q[3], const double* mu,
+              double tensor_kappa, DtResult& res) noexcept {
+  const auto o     = L.cellNodes();
+  const double big = 1e300;
+  const long i     = res.cell;
+  #pragma GCC unroll 8
+  for (int d = 0; d < 3; ++d) {
+    if (!active[d]) continue;
+    const double* a = v[d];
+    double vs       = 0.0;
+    if (mu) {
+      vs = tensor_kappa * 2.0 * mu[i] / rho[i] / g.dx[d];
+    } else {
+      const double j   = diagJump(a, i, o, d);
+      const double den = rho[i] * std::max(-j, 0.0);
+      vs               = den > 0.0 ? 2.0 * q[d][i] / den : 0.0;
+    }
+    const double sig = vs + std::sqrt(vs * vs + c[i] * c[i]);
+    const double um = std::fabs(0.125 * ((a[i + o[0]] + a[i + o[1]]) + (a[i + o[2]] + a[i + o[3]]) +
+                                         (a[i + o[4]] + a[i + o[5]]) + (a[i + o[6]] + a[i + o[7]])));
+    const double ts = g.dx[d] / std::max(sig, g.dx[d] / big);
+    const double ta = g.dx[d] / std::max(um, g.dx[d] / big);
+    if (ts == res.dt) res.reason = 0, res.dir = d;
+    if (ta == res.dt) res.reason = 1, res.dir = d;
+  }
+}
+
+}  // namespace
+
+void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
+                           const ViscosityCoeffs& k, const double* const v[3], const double* rho,
+                           const double* c, double* theta, double* mu) noexcept {
+  const bool active[3] = {true, true, true};
+  tensorViscosityLoop<false>(L, r, g, k, active, v, rho, c, theta, mu, nullptr);
+}
+
+DtResult tensorViscosityDtKernel(const Layout& L, const Range3& r, const Geometry& g,
+                                 const ViscosityCoeffs& k, const bool active[3],
+                                 const double* const v[3], const double* rho, const double* c,
+                                 double* theta, double* mu) noexcept {
+  DtResult res;
+  tensorViscosityLoop<true>(L, r, g, k, active, v, rho, c, theta, mu, &res);
+  if (res.cell >= 0) dtReason(L, g, active, v, rho, c, nullptr, mu, 1.0, res);
+  return res;
 }
 
 void tensorViscousStress(const Layout& L, long cell, const Geometry& g, double mu,
@@ -296,9 +414,8 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
   const double inf  = std::numeric_limits<double>::infinity();
   const double big  = 1e300;
   double best       = inf;
-  // the viscous signal speed of a cell along d
+  // the viscous signal speed of a cell along d (directional viscosity)
   auto visc = [&](const double* a, long i, int d) {
-    if (mu) return tensor_kappa * 2.0 * mu[i] / (rho[i] * g.dx[d]);
     const double j   = diagJump(a, i, o, d);
     const double den = rho[i] * std::max(-j, 0.0);
     return den > 0.0 ? 2.0 * q[d][i] / den : 0.0;
@@ -313,8 +430,8 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
     const double* __restrict rh = rho;
     const double* __restrict cc = c;
     double* __restrict out      = scratch;
-    const double hx = g.dx[0], hy = g.dx[1], hz = g.dx[2];
-    const bool ax = active[0], ay = active[1], az = active[2];
+    const double hh[3] = {g.dx[0], g.dx[1], g.dx[2]};
+    const bool act[3]  = {active[0], active[1], active[2]};
     // written out (no lambdas): GCC vectorises this form, not the captured one
     double mn = inf;
     for (int k = r.lo[2]; k < r.hi[2]; ++k) {
@@ -322,30 +439,9 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
         const long base = L.idx(0, j, k);
 #pragma omp simd reduction(min : mn)
         for (int ii = r.lo[0]; ii < r.hi[0]; ++ii) {
-          const long i    = base + ii;
-          const double kq = tensor_kappa * 2.0 * m[i] / rh[i];  // 2 mu / rho: a_d = kq / dx_d
-          const double c2 = cc[i] * cc[i];
-          const double um[3] = {
-              0.125 * ((vx[i] + vx[i + 1]) + (vx[i + sy] + vx[i + sy + 1]) +
-                       (vx[i + sz] + vx[i + sz + 1]) + (vx[i + sz + sy] + vx[i + sz + sy + 1])),
-              0.125 * ((vy[i] + vy[i + 1]) + (vy[i + sy] + vy[i + sy + 1]) +
-                       (vy[i + sz] + vy[i + sz + 1]) + (vy[i + sz + sy] + vy[i + sz + sy + 1])),
-              0.125 * ((vz[i] + vz[i + 1]) + (vz[i + sy] + vz[i + sy + 1]) +
-                       (vz[i + sz] + vz[i + sz + 1]) + (vz[i + sz + sy] + vz[i + sz + sy + 1]))};
-          const double hh[3] = {hx, hy, hz};
-          const bool act[3]  = {ax, ay, az};
-          double t           = inf;
-#pragma GCC unroll 3
-          for (int d = 0; d < 3; ++d) {
-            const double h   = hh[d];
-            const double vs  = kq / h;
-            const double sig = vs + std::sqrt(vs * vs + c2);
-            const double ts  = h / (sig > h / big ? sig : h / big);
-            const double au  = std::fabs(um[d]);
-            const double ta  = h / (au > h / big ? au : h / big);
-            const double td  = ts < ta ? ts : ta;
-            t                = act[d] && td < t ? td : t;
-          }
+          const long i   = base + ii;
+          const double t = tensorCellDt(vx, vy, vz, i, sy, sz, m[i], rh[i], cc[i], hh, act,
+                                        tensor_kappa);
           out[i] = t;
           mn     = t < mn ? t : mn;
         }
@@ -388,20 +484,7 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
       }
     }
   }
-  const long i = res.cell;
-  #pragma GCC unroll 8
-  for (int d = 0; d < 3; ++d) {
-    if (!active[d]) continue;
-    const double* a   = v[d];
-    const double vs   = mu ? tensor_kappa * 2.0 * mu[i] / rho[i] / g.dx[d] : visc(a, i, d);
-    const double sig  = vs + std::sqrt(vs * vs + c[i] * c[i]);
-    const double um = std::fabs(0.125 * ((a[i + o[0]] + a[i + o[1]]) + (a[i + o[2]] + a[i + o[3]]) +
-                                         (a[i + o[4]] + a[i + o[5]]) + (a[i + o[6]] + a[i + o[7]])));
-    const double ts = g.dx[d] / std::max(sig, g.dx[d] / big);
-    const double ta = g.dx[d] / std::max(um, g.dx[d] / big);
-    if (ts == best) res.reason = 0, res.dir = d;
-    if (ta == best) res.reason = 1, res.dir = d;
-  }
+  dtReason(L, g, active, v, rho, c, q, mu, tensor_kappa, res);
   return res;
 }
 
@@ -1002,52 +1085,72 @@ void postMassKernel(const Layout& L, const SweepDirs& sd, const double* const vo
   forRange(L, rg, [&](long c) { pm[c] = r[c] * (pv[c] - (vfd[c + s] - vfd[c])); });
 }
 
+namespace {
+
+/// Call f(node, slot) for the nodes of `r` in plane t normal to direction o (the range's o
+/// bounds are ignored), i fastest; slot is the node's index in a plane buffer
+/// (nodeSweepPlaneSize): rows along x of padded[0] entries, one per index of the plane's other
+/// direction.
+template <class F>
+CELERIS_INLINE void forPlane(const Layout& L, int o, int t, const Range3& r, F&& f) {
+  const int q  = o == 2 ? 1 : 2;  // the plane's row direction
+  const int lo = r.lo[0], hi = r.hi[0];
+  const long px = L.padded[0];
+  for (int row = r.lo[q]; row < r.hi[q]; ++row) {
+    const long base = kHalo + (t + kHalo) * L.stride[o] + (row + kHalo) * L.stride[q];
+    const long slot = kHalo + (row + kHalo) * px;
+#pragma omp simd
+    for (int i = lo; i < hi; ++i) f(base + i, slot + i);
+  }
+}
+
+}  // namespace
+
 void nodeAdvectKernel(const Layout& L, int d, const double* mass_flux, const double* post_mass,
                       double* const v[3], const NodeSweepScratch& sc, double* dke) noexcept {
   const long sd = L.stride[d];
   const int a = (d + 1) % 3, b = (d + 2) % 3;
   const long sa = L.stride[a], sb = L.stride[b];
   const long sy = L.stride[1], sz = L.stride[2];
-  // 1. post-sweep nodal mass on owned nodes widened by one along d
-  {
-    Range3 r = L.nodes(0);
-    r.lo[d] -= 1;
-    r.hi[d] += 1;
-    double* __restrict m      = sc.mass;
-    const double* __restrict q = post_mass;
-    forRange(L, r, [&](long n) {
-      const double* x = q + n;
-      m[n] = 0.125 * ((x[0] + x[-1] + x[-sy] + x[-sy - 1]) +
+  // planes normal to o contain the sweep direction; bd is d's stride in a plane buffer
+  const int o   = d == 2 ? 1 : 2;
+  const long bd = d == 0 ? 1 : L.padded[0];
+  Range3 r_mass = L.nodes(0);  // post-sweep nodal mass: owned nodes widened by one along d
+  r_mass.lo[d] -= 1;
+  r_mass.hi[d] += 1;
+  Range3 r_face = L.nodes(0);  // dual faces below nodes 0..n_d+1
+  r_face.hi[d] += 1;
+  const Range3 r_node = L.nodes(0);
+  double* __restrict M        = sc.mass;
+  const double* __restrict Q  = post_mass;
+  const double* __restrict F  = mass_flux;
+  double* __restrict G        = sc.plane[0];
+  double* __restrict px       = sc.plane[1];
+  double* __restrict py       = sc.plane[2];
+  double* __restrict pz       = sc.plane[3];
+  double* __restrict K        = sc.plane[4];
+  double* __restrict vx       = v[0];
+  double* __restrict vy       = v[1];
+  double* __restrict vz       = v[2];
+  double* __restrict dk       = dke;
+  constexpr double tiny       = 1e-300;
+  for (int t = r_node.lo[o]; t < r_node.hi[o]; ++t) {
+    // 1. post-sweep nodal mass
+    forPlane(L, o, t, r_mass, [&](long n, long) {
+      const double* x = Q + n;
+      M[n] = 0.125 * ((x[0] + x[-1] + x[-sy] + x[-sy - 1]) +
                       (x[-sz] + x[-sz - 1] + x[-sz - sy] + x[-sz - sy - 1]));
     });
-  }
-  // 2. dual faces below nodes 0..n_d+1: the dual mass flux is the mean of the 4 cells' two faces
-  Range3 r = L.nodes(0);
-  r.hi[d] += 1;
-  {
-    double* __restrict G       = sc.dual;
-    const double* __restrict F = mass_flux;
-    forRange(L, r, [&](long n) {
+    // 2. the dual mass flux: the mean of the 4 cells' two faces
+    forPlane(L, o, t, r_face, [&](long n, long p) {
       const long c = n - sd;  // the cell whose centre the dual face passes through, (-a, -b) corner
-      G[n] = 0.125 * ((F[c] + F[c + sd]) + (F[c - sa] + F[c - sa + sd]) +
+      G[p] = 0.125 * ((F[c] + F[c + sd]) + (F[c - sa] + F[c - sa + sd]) +
                       (F[c - sb] + F[c - sb + sd]) + (F[c - sa - sb] + F[c - sa - sb + sd]));
     });
-  }
-  // 3. momentum and kinetic energy fluxes with limited upwind velocities (both donor
-  //    candidates, the sign of the dual mass flux picks one)
-  {
-    const double* __restrict G  = sc.dual;
-    const double* __restrict M  = sc.mass;
-    const double* __restrict vx = v[0];
-    const double* __restrict vy = v[1];
-    const double* __restrict vz = v[2];
-    double* __restrict px       = sc.mom[0];
-    double* __restrict py       = sc.mom[1];
-    double* __restrict pz       = sc.mom[2];
-    double* __restrict ke       = sc.ke;
-    constexpr double tiny       = 1e-300;
-    forRange(L, r, [&](long n) {
-      const double g   = G[n];
+    // 3. momentum and kinetic energy fluxes with limited upwind velocities (both donor
+    //    candidates, the sign of the dual mass flux picks one)
+    forPlane(L, o, t, r_face, [&](long n, long p) {
+      const double g   = G[p];
       const double ag  = std::fabs(g);
       const bool pos   = g > 0.0;
       const double nul = std::min(1.0, ag / std::max(M[n - sd], tiny));
@@ -1058,34 +1161,34 @@ void nodeAdvectKernel(const Layout& L, int d, const double* mass_flux, const dou
                              : faceValue(vy[n], vy[n + sd], vy[n - sd], nur);
       const double fz  = pos ? faceValue(vz[n - sd], vz[n - 2 * sd], vz[n], nul)
                              : faceValue(vz[n], vz[n + sd], vz[n - sd], nur);
-      px[n] = g * fx;
-      py[n] = g * fy;
-      pz[n] = g * fz;
-      ke[n] = 0.5 * g * (fx * fx + fy * fy + fz * fz);
+      px[p] = g * fx;
+      py[p] = g * fy;
+      pz[p] = g * fz;
+      K[p]  = 0.5 * g * (fx * fx + fy * fy + fz * fz);
     });
-  }
-  // 4. update owned nodes
-  {
-    const double* __restrict G = sc.dual;
-    const double* __restrict M = sc.mass;
-    const double* __restrict K = sc.ke;
-    double* __restrict vx      = v[0];
-    double* __restrict vy      = v[1];
-    double* __restrict vz      = v[2];
-    const double* __restrict px = sc.mom[0];
-    const double* __restrict py = sc.mom[1];
-    const double* __restrict pz = sc.mom[2];
-    double* __restrict dk       = dke;
-    forRange(L, L.nodes(0), [&](long n) {
+    // the fluxes through the first and last dual faces stay for the ledger
+    for (int side = 0; side < 2; ++side) {
+      Range3 r = r_face;
+      r.lo[d]  = side == 0 ? 0 : L.n[d] + 1;
+      r.hi[d]  = r.lo[d] + 1;
+      forPlane(L, o, t, r, [&](long n, long p) {
+        sc.mom[0][n] = px[p];
+        sc.mom[1][n] = py[p];
+        sc.mom[2][n] = pz[p];
+        sc.ke[n]     = K[p];
+      });
+    }
+    // 4. update the plane's owned nodes (in place: no flux of the plane needs them any more)
+    forPlane(L, o, t, r_node, [&](long n, long p) {
       const double mpost = M[n];
-      const double mpre  = mpost - (G[n] - G[n + sd]);
+      const double mpre  = mpost - (G[p] - G[p + bd]);
       const double ox = vx[n], oy = vy[n], oz = vz[n];
       const double r_inv = 1.0 / mpost;
       const double inv   = mpost > 0.0 ? r_inv : 0.0;
-      const double nx  = (mpre * ox + px[n] - px[n + sd]) * inv;
-      const double ny  = (mpre * oy + py[n] - py[n + sd]) * inv;
-      const double nz  = (mpre * oz + pz[n] - pz[n + sd]) * inv;
-      dk[n] += 0.5 * mpre * (ox * ox + oy * oy + oz * oz) + (K[n] - K[n + sd]) -
+      const double nx  = (mpre * ox + px[p] - px[p + bd]) * inv;
+      const double ny  = (mpre * oy + py[p] - py[p + bd]) * inv;
+      const double nz  = (mpre * oz + pz[p] - pz[p + bd]) * inv;
+      dk[n] += 0.5 * mpre * (ox * ox + oy * oy + oz * oz) + (K[p] - K[p + bd]) -
                0.5 * mpost * (nx * nx + ny * ny + nz * nz);
       vx[n] = nx;
       vy[n] = ny;

@@ -72,6 +72,14 @@ void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
                            const ViscosityCoeffs& k, const double* const v[3], const double* rho,
                            const double* c, double* theta, double* mu) noexcept;
 
+/// tensorViscosityKernel and, in the same loop (it reads the same velocities, density and sound
+/// speed), the time step of dtKernel with kappa 1 over the owned cells (r must contain them),
+/// without the scratch array.
+DtResult tensorViscosityDtKernel(const Layout& L, const Range3& r, const Geometry& g,
+                                 const ViscosityCoeffs& k, const bool active[3],
+                                 const double* const v[3], const double* rho, const double* c,
+                                 double* theta, double* mu) noexcept;
+
 /// Edge weights of the tensor viscosity, w_d = V / (4 dx_d^2) (m): the force along an edge of
 /// direction d of a cell is mu w_d (v_b - v_a), its rate of work mu w_d |v_b - v_a|^2.
 inline void edgeWeights(const Geometry& g, double w[3]) noexcept {
@@ -185,13 +193,24 @@ void postMassKernel(const Layout& L, const SweepDirs& sd, const double* const vo
                     const double* pre_vol, const double* rho, double* post_mass) noexcept;
 
 struct NodeSweepScratch {
-  double* mass;   ///< post-sweep nodal mass
-  double* dual;   ///< dual mass flux through the dual face below a node
-  double* mom[3]; ///< momentum flux through the dual face below a node
-  double* ke;     ///< kinetic energy flux through the dual face below a node
+  double* mass;     ///< post-sweep nodal mass (full array)
+  double* mom[3];   ///< momentum flux through the dual faces of the sweep's first and last node
+                    ///< planes (d-index 0 and n_d + 1), for the ledger (full arrays)
+  double* ke;       ///< kinetic energy flux through the same dual faces (full array)
+  double* plane[5]; ///< nodeSweepPlaneSize() entries each: the dual mass flux, momentum fluxes
+                    ///< (3) and kinetic energy flux of the plane of nodes being swept
 };
+
+/// Entries of one plane buffer of the momentum remap: a plane of nodes normal to z (sweeps in x
+/// and y) or to y (sweep in z), stored as rows along x of padded[0] entries.
+inline long nodeSweepPlaneSize(const Layout& L) {
+  return static_cast<long>(L.padded[0]) * (L.padded[1] > L.padded[2] ? L.padded[1] : L.padded[2]);
+}
+
 /// Momentum remap in direction d on owned nodes, with DeBar's kinetic energy defect added to
-/// dke (J per node).
+/// dke (J per node). One plane of nodes at a time (the sweep direction lies in the plane), so
+/// that the dual and momentum fluxes of a plane live in cache-sized buffers between their
+/// computation and the node update instead of in full arrays.
 void nodeAdvectKernel(const Layout& L, int d, const double* mass_flux, const double* post_mass,
                       double* const v[3], const NodeSweepScratch& s, double* dke) noexcept;
 

@@ -169,6 +169,7 @@ Solver::Solver(const scene::Scene& scene, MPI_Comm comm) {
     scratch_extra_.resize(7);
     for (auto& a : scratch_extra_) alloc(a);
   }
+  for (auto& a : sweep_plane_) a.assign(nodeSweepPlaneSize(L_), 0.0);
   halo_ = Halo(cart_, L_, spec_.boundary, 16);
   initialState(scene);
   log::info("%s", mat_.describe().c_str());
@@ -518,8 +519,9 @@ void Solver::eosAndViscosity() {
   t0 = Clock::now();
   const double* v[3] = {f_.v[0].data(), f_.v[1].data(), f_.v[2].data()};
   if (visc_.tensor) {
-    tensorViscosityKernel(L_, L_.cells(1), g_, visc_, v, f_.rho.data(), f_.c.data(),
-                          f_.mass_flux.data(), f_.mu.data());
+    // the local time step comes with the viscosity (same loop), for stableDt()
+    dt_local_ = tensorViscosityDtKernel(L_, L_.cells(1), g_, visc_, active_, v, f_.rho.data(),
+                                        f_.c.data(), f_.mass_flux.data(), f_.mu.data());
   } else {
     double* du[3] = {f_.mass_flux.data(), f_.post_mass.data(), f_.vol_flux[0].data()};
     double* q[3]  = {f_.q[0].data(), f_.q[1].data(), f_.q[2].data()};
@@ -539,11 +541,15 @@ double Solver::stableDt() {
     eosAndViscosity();
     raiseIfBad();
   }
-  const auto t0       = Clock::now();
-  const double* v[3]  = {f_.v[0].data(), f_.v[1].data(), f_.v[2].data()};
-  const CellState cs  = cellState();
-  limiter_ = dtKernel(L_, L_.cells(0), g_, active_, v, f_.rho.data(), f_.c.data(), cs.q, cs.mu,
-                      1.0, f_.p_half.data());
+  const auto t0 = Clock::now();
+  if (visc_.tensor) {
+    limiter_ = dt_local_;  // computed with the viscosity of the current state
+  } else {
+    const double* v[3] = {f_.v[0].data(), f_.v[1].data(), f_.v[2].data()};
+    const CellState cs = cellState();
+    limiter_ = dtKernel(L_, L_.cells(0), g_, active_, v, f_.rho.data(), f_.c.data(), cs.q,
+                        nullptr, 1.0, f_.p_half.data());
+  }
   struct {
     double dt;
     int rank;
@@ -881,9 +887,9 @@ void Solver::remap(double dt) {
   }
   NodeSweepScratch sc{};
   sc.mass = f_.mass.data();
-  sc.dual = f_.p_half.data();
   for (int i = 0; i < 3; ++i) sc.mom[i] = f_.u[i].data();  // u is free once the fluxes exist
   sc.ke = f_.c.data();
+  for (int i = 0; i < 5; ++i) sc.plane[i] = sweep_plane_[i].data();
   for (int step = 0; step < 3; ++step) {
     const int d = order[steps_ % 2][step];
     // an inactive direction has no volume flux (its nodes' normal velocity is 0): no sweep

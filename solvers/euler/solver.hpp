@@ -182,6 +182,7 @@ private:
   Fields f_;
   Array scratch_e_flux_;               ///< energy fluxes of a sweep
   std::vector<Array> scratch_extra_;   ///< fluxes of advected extras (strength, void)
+  Array sweep_plane_[5];               ///< plane buffers of the momentum remap (nodeAdvectKernel)
   bool strength_ = false, void_ = false;
   bool active_[3] = {true, true, true};
   ViscosityCoeffs visc_;
@@ -189,6 +190,7 @@ private:
   long steps_ = 0;
   bool fresh_ = false;       ///< p, c, q are those of the current state
   bool ext_force_ = false, ext_mass_ = false;
+  DtResult dt_local_;  ///< this rank's time step of the state of the last eosAndViscosity()
   DtResult limiter_;
   int limiter_rank_ = 0;
   std::array<int, 3> limiter_cell_{};
