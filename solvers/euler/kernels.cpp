@@ -576,12 +576,25 @@ CELERIS_INLINE void cellKinematics(const double* const u[3], const double* const
 }
 
 template <class Eos, bool kStrength, bool kVoid, bool kTensor>
-long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, const Eos& eos,
-                   const CellState& cs, const double* const v[3], double* p_half) noexcept {
+long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, const Eos& eos_in,
+                   const CellState& cs, const double* const v_in[3], double* p_half) noexcept {
   const auto o   = L.cellNodes();
   const double V = k.g.volume, h = 0.5 * k.dt;
   double w[3];
   edgeWeights(k.g, w);
+  // Everything the loop reads besides the cell's entries is a local copy: GCC vectorises the
+  // loop only when it can keep the arrays' addresses and the constants in registers.
+  const Geometry g = k.g;
+  const Eos eos    = eos_in;
+  const double* v[3]            = {v_in[0], v_in[1], v_in[2]};
+  const double* __restrict rho  = cs.rho;
+  const double* __restrict e    = cs.e;
+  const double* __restrict p    = cs.p;
+  const double* __restrict mu   = cs.mu;
+  const double* __restrict phi_ = cs.phi;
+  const double* q[3]            = {cs.q[0], cs.q[1], cs.q[2]};
+  const double* s[6]            = {cs.s[0], cs.s[1], cs.s[2], cs.s[3], cs.s[4], cs.s[5]};
+  double* __restrict out        = p_half;
   return forRangeCount(L, r, [&](long i) -> long {
     double gr[3][3], edge = 0.0;
     if constexpr (kTensor) {
@@ -592,22 +605,22 @@ long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
       #pragma GCC unroll 8
       for (int d = 0; d < 3; ++d) gr[d][d] = diagJump(v[d], i, o, d);
     }
-    const double m  = cs.rho[i] * V;
-    const double dv = gr[0][0] * k.g.area[0] + gr[1][1] * k.g.area[1] + gr[2][2] * k.g.area[2];
+    const double m  = rho[i] * V;
+    const double dv = gr[0][0] * g.area[0] + gr[1][1] * g.area[1] + gr[2][2] * g.area[2];
     const double vh = V + h * dv;
     double qq[3]    = {0.0, 0.0, 0.0};
-    if constexpr (!kTensor) qq[0] = cs.q[0][i], qq[1] = cs.q[1][i], qq[2] = cs.q[2][i];
+    if constexpr (!kTensor) qq[0] = q[0][i], qq[1] = q[1][i], qq[2] = q[2][i];
     double sv[6];
     const double* sp = nullptr;
-    const double phi = kVoid ? cs.phi[i] : 1.0;
+    const double phi = kVoid ? phi_[i] : 1.0;
     if constexpr (kStrength) {
       #pragma GCC unroll 8
-      for (int n = 0; n < 6; ++n) sv[n] = cs.s[n][i];
+      for (int n = 0; n < 6; ++n) sv[n] = s[n][i];
       sp = sv;
     }
-    double work = stressWork(cs.p[i], qq, sp, phi, gr, k.g);
-    if constexpr (kTensor) work += cs.mu[i] * edge;
-    const double eh   = m > 0.0 ? cs.e[i] + h * work / m : cs.e[i];
+    double work = stressWork(p[i], qq, sp, phi, gr, g);
+    if constexpr (kTensor) work += mu[i] * edge;
+    const double eh   = m > 0.0 ? e[i] + h * work / m : e[i];
     const double rh   = m / vh;
     double ph, ch;
     bool ok;
@@ -622,7 +635,7 @@ long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
     } else {
       ok = eos.eval(rh, eh, ph, ch);
     }
-    p_half[i] = ph;
+    out[i] = ph;
     return !(ok & (vh > 0.0));
   });
 }
@@ -720,6 +733,7 @@ void accelerateLoop(const Layout& L, const Range3& nodes, const StepConstants& k
   const double dt = k.dt;
   double w[3];
   edgeWeights(k.g, w);
+  const double wx = w[0], wy = w[1], wz = w[2];
   const double* __restrict ux = v_old[0];
   const double* __restrict uy = v_old[1];
   const double* __restrict uz = v_old[2];
@@ -731,57 +745,66 @@ void accelerateLoop(const Layout& L, const Range3& nodes, const StepConstants& k
   const double* __restrict qx = cs.q[0];
   const double* __restrict qy = cs.q[1];
   const double* __restrict qz = cs.q[2];
-  forRange(L, nodes, [&](long n) {
-    double f[3];
-    if constexpr (kStrength) {
-      gatherForce<true>(L, n, k, cs, p_half, v_old, nullptr, f);
-    } else {
-      // cells (i-1|i, j-1|j, k-1|k) around node n
-      const long c0 = n - 1 - sy - sz, c1 = n - sy - sz, c2 = n - 1 - sz, c3 = n - sz;
-      const long c4 = n - 1 - sy, c5 = n - sy, c6 = n - 1, c7 = n;
-      if constexpr (kTensor) {
-        f[0] = ax * ((ph[c0] + ph[c2] + ph[c4] + ph[c6]) - (ph[c1] + ph[c3] + ph[c5] + ph[c7]));
-        f[1] = ay * ((ph[c0] + ph[c1] + ph[c4] + ph[c5]) - (ph[c2] + ph[c3] + ph[c6] + ph[c7]));
-        f[2] = az * ((ph[c0] + ph[c1] + ph[c2] + ph[c3]) - (ph[c4] + ph[c5] + ph[c6] + ph[c7]));
-        // the tensor viscosity's edges at n: each edge of direction d is shared by 4 cells
-        const double m0 = mu[c0], m1 = mu[c1], m2 = mu[c2], m3 = mu[c3];
-        const double m4 = mu[c4], m5 = mu[c5], m6 = mu[c6], m7 = mu[c7];
-        const double kxp = w[0] * ((m1 + m3) + (m5 + m7)), kxm = w[0] * ((m0 + m2) + (m4 + m6));
-        const double kyp = w[1] * ((m2 + m3) + (m6 + m7)), kym = w[1] * ((m0 + m1) + (m4 + m5));
-        const double kzp = w[2] * ((m4 + m5) + (m6 + m7)), kzm = w[2] * ((m0 + m1) + (m2 + m3));
-        const double* __restrict uu[3] = {ux, uy, uz};
-        #pragma GCC unroll 8
-        for (int a = 0; a < 3; ++a) {
-          const double* __restrict x = uu[a];
-          const double x0            = x[n];
-          f[a] += (kxp * (x[n + 1] - x0) + kxm * (x[n - 1] - x0)) +
-                  (kyp * (x[n + sy] - x0) + kym * (x[n - sy] - x0)) +
-                  (kzp * (x[n + sz] - x0) + kzm * (x[n - sz] - x0));
+  const double* __restrict ms = mass;
+  // written out (no lambda): GCC vectorises this form, not the captured one
+  for (int kk = nodes.lo[2]; kk < nodes.hi[2]; ++kk) {
+    for (int j = nodes.lo[1]; j < nodes.hi[1]; ++j) {
+      const long base = L.idx(0, j, kk);
+#pragma omp simd
+      for (int ii = nodes.lo[0]; ii < nodes.hi[0]; ++ii) {
+        const long n = base + ii;
+        double f[3];
+        if constexpr (kStrength) {
+          gatherForce<true>(L, n, k, cs, p_half, v_old, nullptr, f);
+        } else {
+          // cells (i-1|i, j-1|j, k-1|k) around node n
+          const long c0 = n - 1 - sy - sz, c1 = n - sy - sz, c2 = n - 1 - sz, c3 = n - sz;
+          const long c4 = n - 1 - sy, c5 = n - sy, c6 = n - 1, c7 = n;
+          if constexpr (kTensor) {
+            f[0] = ax * ((ph[c0] + ph[c2] + ph[c4] + ph[c6]) - (ph[c1] + ph[c3] + ph[c5] + ph[c7]));
+            f[1] = ay * ((ph[c0] + ph[c1] + ph[c4] + ph[c5]) - (ph[c2] + ph[c3] + ph[c6] + ph[c7]));
+            f[2] = az * ((ph[c0] + ph[c1] + ph[c2] + ph[c3]) - (ph[c4] + ph[c5] + ph[c6] + ph[c7]));
+            // the tensor viscosity's edges at n: each edge of direction d is shared by 4 cells
+            const double m0 = mu[c0], m1 = mu[c1], m2 = mu[c2], m3 = mu[c3];
+            const double m4 = mu[c4], m5 = mu[c5], m6 = mu[c6], m7 = mu[c7];
+            const double kxp = wx * ((m1 + m3) + (m5 + m7)), kxm = wx * ((m0 + m2) + (m4 + m6));
+            const double kyp = wy * ((m2 + m3) + (m6 + m7)), kym = wy * ((m0 + m1) + (m4 + m5));
+            const double kzp = wz * ((m4 + m5) + (m6 + m7)), kzm = wz * ((m0 + m1) + (m2 + m3));
+            auto edges = [&](const double* __restrict x) {
+              const double x0 = x[n];
+              return (kxp * (x[n + 1] - x0) + kxm * (x[n - 1] - x0)) +
+                     (kyp * (x[n + sy] - x0) + kym * (x[n - sy] - x0)) +
+                     (kzp * (x[n + sz] - x0) + kzm * (x[n - sz] - x0));
+            };
+            f[0] += edges(ux);
+            f[1] += edges(uy);
+            f[2] += edges(uz);
+          } else {
+            // P_d = p + q_d
+            f[0] = ax * (((ph[c0] + qx[c0]) + (ph[c2] + qx[c2]) + (ph[c4] + qx[c4]) + (ph[c6] + qx[c6])) -
+                         ((ph[c1] + qx[c1]) + (ph[c3] + qx[c3]) + (ph[c5] + qx[c5]) + (ph[c7] + qx[c7])));
+            f[1] = ay * (((ph[c0] + qy[c0]) + (ph[c1] + qy[c1]) + (ph[c4] + qy[c4]) + (ph[c5] + qy[c5])) -
+                         ((ph[c2] + qy[c2]) + (ph[c3] + qy[c3]) + (ph[c6] + qy[c6]) + (ph[c7] + qy[c7])));
+            f[2] = az * (((ph[c0] + qz[c0]) + (ph[c1] + qz[c1]) + (ph[c2] + qz[c2]) + (ph[c3] + qz[c3])) -
+                         ((ph[c4] + qz[c4]) + (ph[c5] + qz[c5]) + (ph[c6] + qz[c6]) + (ph[c7] + qz[c7])));
+          }
         }
-      } else {
-        // P_d = p + q_d
-        f[0] = ax * (((ph[c0] + qx[c0]) + (ph[c2] + qx[c2]) + (ph[c4] + qx[c4]) + (ph[c6] + qx[c6])) -
-                     ((ph[c1] + qx[c1]) + (ph[c3] + qx[c3]) + (ph[c5] + qx[c5]) + (ph[c7] + qx[c7])));
-        f[1] = ay * (((ph[c0] + qy[c0]) + (ph[c1] + qy[c1]) + (ph[c4] + qy[c4]) + (ph[c5] + qy[c5])) -
-                     ((ph[c2] + qy[c2]) + (ph[c3] + qy[c3]) + (ph[c6] + qy[c6]) + (ph[c7] + qy[c7])));
-        f[2] = az * (((ph[c0] + qz[c0]) + (ph[c1] + qz[c1]) + (ph[c2] + qz[c2]) + (ph[c3] + qz[c3])) -
-                     ((ph[c4] + qz[c4]) + (ph[c5] + qz[c5]) + (ph[c6] + qz[c6]) + (ph[c7] + qz[c7])));
+        double m = ms[n];
+        if constexpr (kHook) {
+          if (f_ext[0]) {
+            f[0] += f_ext[0][n];
+            f[1] += f_ext[1][n];
+            f[2] += f_ext[2][n];
+          }
+          if (dm_ext) m += dm_ext[n];
+        }
+        const double wt = m > 0.0 ? dt / m : 0.0;
+        vx[n]           = ux[n] + wt * f[0];
+        vy[n]           = uy[n] + wt * f[1];
+        vz[n]           = uz[n] + wt * f[2];
       }
     }
-    double m = mass[n];
-    if constexpr (kHook) {
-      if (f_ext[0]) {
-        f[0] += f_ext[0][n];
-        f[1] += f_ext[1][n];
-        f[2] += f_ext[2][n];
-      }
-      if (dm_ext) m += dm_ext[n];
-    }
-    const double wt = m > 0.0 ? dt / m : 0.0;
-    vx[n]           = ux[n] + wt * f[0];
-    vy[n]           = uy[n] + wt * f[1];
-    vz[n]           = uz[n] + wt * f[2];
-  });
+  }
 }
 
 }  // namespace
@@ -826,18 +849,33 @@ namespace {
 
 template <bool kStrength, bool kVoid, bool kTensor>
 long correctorLoop(const Layout& L, const Range3& r, const StepConstants& k, const Material& mat,
-                   const CellState& cs, const double* p_half, const double* const v[3],
-                   const double* const u[3], const CorrectorOut& out) noexcept {
+                   const CellState& cs, const double* p_half, const double* const v_in[3],
+                   const double* const u_in[3], const CorrectorOut& out) noexcept {
   const auto o   = L.cellNodes();
   const double V = k.g.volume, dt = k.dt;
   double w[3];
   edgeWeights(k.g, w);
-  const double* __restrict vx = v[0];
-  const double* __restrict vy = v[1];
-  const double* __restrict vz = v[2];
-  const double* __restrict ux = u[0];
-  const double* __restrict uy = u[1];
-  const double* __restrict uz = u[2];
+  // Everything the loop reads besides the cell's entries is a local copy: GCC vectorises the
+  // loop only when it can keep the arrays' addresses and the constants in registers. (rho and e
+  // are usually updated in place: no __restrict on them.)
+  const Geometry g              = k.g;
+  const double* v[3]            = {v_in[0], v_in[1], v_in[2]};
+  const double* u[3]            = {u_in[0], u_in[1], u_in[2]};
+  const double* __restrict vx   = v[0];
+  const double* __restrict vy   = v[1];
+  const double* __restrict vz   = v[2];
+  const double* __restrict ux   = u[0];
+  const double* __restrict uy   = u[1];
+  const double* __restrict uz   = u[2];
+  const double* rho             = cs.rho;
+  const double* e               = cs.e;
+  const double* __restrict mu   = cs.mu;
+  const double* __restrict phi_ = cs.phi;
+  const double* __restrict ph   = p_half;
+  const double* q[3]            = {cs.q[0], cs.q[1], cs.q[2]};
+  const double* s[6]            = {cs.s[0], cs.s[1], cs.s[2], cs.s[3], cs.s[4], cs.s[5]};
+  double* rho_out               = out.rho;
+  double* e_out                 = out.e;
   return forRangeCount(L, r, [&](long i) -> long {
     double gr[3][3], edge = 0.0;
     if constexpr (kTensor) {
@@ -856,24 +894,24 @@ long correctorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
       gr[1][1] = 0.5 * (diagJump(vy, i, o, 1) + diagJump(uy, i, o, 1));
       gr[2][2] = 0.5 * (diagJump(vz, i, o, 2) + diagJump(uz, i, o, 2));
     }
-    const double m  = cs.rho[i] * V;
-    const double dv = gr[0][0] * k.g.area[0] + gr[1][1] * k.g.area[1] + gr[2][2] * k.g.area[2];
+    const double m  = rho[i] * V;
+    const double dv = gr[0][0] * g.area[0] + gr[1][1] * g.area[1] + gr[2][2] * g.area[2];
     const double vl = V + dt * dv;
     double qq[3]    = {0.0, 0.0, 0.0};
-    if constexpr (!kTensor) qq[0] = cs.q[0][i], qq[1] = cs.q[1][i], qq[2] = cs.q[2][i];
-    const double phi   = kVoid ? cs.phi[i] : 1.0;
+    if constexpr (!kTensor) qq[0] = q[0][i], qq[1] = q[1][i], qq[2] = q[2][i];
+    const double phi   = kVoid ? phi_[i] : 1.0;
     double sv[6];
     const double* sp = nullptr;
     if constexpr (kStrength) {
       #pragma GCC unroll 8
-      for (int n = 0; n < 6; ++n) sv[n] = cs.s[n][i];
+      for (int n = 0; n < 6; ++n) sv[n] = s[n][i];
       sp = sv;
     }
-    double work = stressWork(p_half[i], qq, sp, phi, gr, k.g);
-    if constexpr (kTensor) work += cs.mu[i] * edge;
-    const double en   = m > 0.0 ? cs.e[i] + dt * work / m : cs.e[i];
-    out.e[i]          = en;
-    out.rho[i]        = m / vl;
+    double work = stressWork(ph[i], qq, sp, phi, gr, g);
+    if constexpr (kTensor) work += mu[i] * edge;
+    const double en   = m > 0.0 ? e[i] + dt * work / m : e[i];
+    e_out[i]          = en;
+    rho_out[i]        = m / vl;
     if constexpr (kStrength) {
       if (phi >= kPhiMin) {
         double Lg[3][3];  // velocity gradient over the mid-step volume
@@ -881,7 +919,7 @@ long correctorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
         #pragma GCC unroll 8
         for (int a = 0; a < 3; ++a) {
           #pragma GCC unroll 8
-          for (int b = 0; b < 3; ++b) Lg[a][b] = gr[a][b] * k.g.area[b] / vmid;
+          for (int b = 0; b < 3; ++b) Lg[a][b] = gr[a][b] * g.area[b] / vmid;
         }
         jaumannRadialReturn(sv, out.eps_p[i], Lg, dt, mat.shear_modulus, mat.yield_stress);
       } else {
@@ -968,52 +1006,60 @@ void faceFluxLoop(const Layout& L, const SweepDirs& sd, const double* const vol_
   double* __restrict fphi      = out.phi_flux;
   const int n_extra            = kExtra ? f.n_extra : 0;
   constexpr double tiny        = 1e-300;
-  forRange(L, r, [&](long c) {
-    // candidates with the donor below (c - s) and above (c) the face; the sign picks one
-    const double vf   = vfd[c];
-    const double av   = std::fabs(vf);
-    const bool pos    = vf > 0.0;
-    const double pvl  = pv[c - s], pvr = pv[c];
-    const double nul  = std::min(1.0, av / pvl), nur = std::min(1.0, av / pvr);
-    double fm;
-    if constexpr (!kVoid) {
-      const double rl = faceValue(rho[c - s], rho[c - 2 * s], rho[c], nul);
-      const double rr = faceValue(rho[c], rho[c + s], rho[c - s], nur);
-      fm              = vf * (pos ? rl : rr);
-    } else {
-      const long D    = pos ? c - s : c;
-      const long U    = pos ? c - 2 * s : c + s;
-      const long N    = pos ? c : c - s;
-      const double nu = pos ? nul : nur;
-      const double pd = phi[D];
-      if (pd < kPhiMin) {
-        fm      = 0.0;
-        fphi[c] = 0.0;
-      } else {
-        const double pf  = std::clamp(faceValue(pd, phi[U], phi[N], nu), 0.0, 1.0);
-        const double rd  = rho[D] / pd;
-        const bool mixed = phi[U] < kPhiMin || phi[N] < kPhiMin;
-        const double rf  = mixed ? rd : faceValue(rd, rho[U] / phi[U], rho[N] / phi[N], nu);
-        fm               = vf * pf * rf;
-        fphi[c]          = vf * pf;
+  // written out (no lambda): GCC vectorises this form, not the captured one
+  for (int kk = r.lo[2]; kk < r.hi[2]; ++kk) {
+    for (int j = r.lo[1]; j < r.hi[1]; ++j) {
+      const long base = L.idx(0, j, kk);
+#pragma omp simd
+      for (int ii = r.lo[0]; ii < r.hi[0]; ++ii) {
+        const long c = base + ii;
+        // candidates with the donor below (c - s) and above (c) the face; the sign picks one
+        const double vf   = vfd[c];
+        const double av   = std::fabs(vf);
+        const bool pos    = vf > 0.0;
+        const double pvl  = pv[c - s], pvr = pv[c];
+        const double nul  = std::min(1.0, av / pvl), nur = std::min(1.0, av / pvr);
+        double fm;
+        if constexpr (!kVoid) {
+          const double rl = faceValue(rho[c - s], rho[c - 2 * s], rho[c], nul);
+          const double rr = faceValue(rho[c], rho[c + s], rho[c - s], nur);
+          fm              = vf * (pos ? rl : rr);
+        } else {
+          const long D    = pos ? c - s : c;
+          const long U    = pos ? c - 2 * s : c + s;
+          const long N    = pos ? c : c - s;
+          const double nu = pos ? nul : nur;
+          const double pd = phi[D];
+          if (pd < kPhiMin) {
+            fm      = 0.0;
+            fphi[c] = 0.0;
+          } else {
+            const double pf  = std::clamp(faceValue(pd, phi[U], phi[N], nu), 0.0, 1.0);
+            const double rd  = rho[D] / pd;
+            const bool mixed = phi[U] < kPhiMin || phi[N] < kPhiMin;
+            const double rf  = mixed ? rd : faceValue(rd, rho[U] / phi[U], rho[N] / phi[N], nu);
+            fm               = vf * pf * rf;
+            fphi[c]          = vf * pf;
+          }
+        }
+        fmass[c]         = fm;
+        const double am  = std::fabs(fm);
+        const double nml = std::min(1.0, am / std::max(rho[c - s] * pvl, tiny));
+        const double nmr = std::min(1.0, am / std::max(rho[c] * pvr, tiny));
+        const double el  = faceValue(e[c - s], e[c - 2 * s], e[c], nml);
+        const double er  = faceValue(e[c], e[c + s], e[c - s], nmr);
+        fener[c]         = fm * (pos ? el : er);
+        if constexpr (kExtra) {
+          for (int x = 0; x < n_extra; ++x) {
+            const double* a = f.extra[x];
+            const double al = faceValue(a[c - s], a[c - 2 * s], a[c], nml);
+            const double ar = faceValue(a[c], a[c + s], a[c - s], nmr);
+            out.extra[x][c] = fm * (pos ? al : ar);
+          }
+        }
       }
     }
-    fmass[c]         = fm;
-    const double am  = std::fabs(fm);
-    const double nml = std::min(1.0, am / std::max(rho[c - s] * pvl, tiny));
-    const double nmr = std::min(1.0, am / std::max(rho[c] * pvr, tiny));
-    const double el  = faceValue(e[c - s], e[c - 2 * s], e[c], nml);
-    const double er  = faceValue(e[c], e[c + s], e[c - s], nmr);
-    fener[c]         = fm * (pos ? el : er);
-    if constexpr (kExtra) {
-      for (int x = 0; x < n_extra; ++x) {
-        const double* a = f.extra[x];
-        const double al = faceValue(a[c - s], a[c - 2 * s], a[c], nml);
-        const double ar = faceValue(a[c], a[c + s], a[c - s], nmr);
-        out.extra[x][c] = fm * (pos ? al : ar);
-      }
-    }
-  });
+  }
 }
 
 }  // namespace
