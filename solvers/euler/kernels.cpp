@@ -1074,8 +1074,8 @@ void faceFluxKernel(const Layout& L, const SweepDirs& sd, const double* const vo
 }
 
 long cellAdvectKernel(const Layout& L, const SweepDirs& sd, const double* const vol_flux[3],
-                      const double* pre_vol, const SweepFluxes& fl,
-                      const AdvectedCells& f) noexcept {
+                      const double* pre_vol, const SweepFluxes& fl, const AdvectedCells& f,
+                      double* post_mass) noexcept {
   const int d      = sd.d;
   const long s     = L.stride[d];
   const double* __restrict vfd = vol_flux[d];
@@ -1084,6 +1084,7 @@ long cellAdvectKernel(const Layout& L, const SweepDirs& sd, const double* const 
   const double* __restrict fe  = fl.energy;
   double* __restrict rho       = f.rho;
   double* __restrict e         = f.e;
+  double* __restrict pm        = post_mass;
   const long bad = forRangeCount(L, L.cells(0), [&](long c) -> long {
     const double pre_vol   = pv[c];
     const double post_vol  = pre_vol - (vfd[c + s] - vfd[c]);
@@ -1094,8 +1095,10 @@ long cellAdvectKernel(const Layout& L, const SweepDirs& sd, const double* const 
     const double inv       = live ? r_inv : 0.0;
     const double en        = (e[c] * pre_mass + fe[c] - fe[c + s]) * inv;
     const double rn        = post_mass / post_vol;
+    const double rho_new   = live ? rn : 0.0;
     e[c]                   = en;
-    rho[c]                 = live ? rn : 0.0;
+    rho[c]                 = rho_new;
+    pm[c]                  = rho_new * post_vol;
     return !(std::isfinite(en) & (post_vol > 0.0) & (en >= 0.0) &
              (post_mass >= -1e-12 * std::fabs(pre_mass)));
   });
@@ -1127,8 +1130,24 @@ void postMassKernel(const Layout& L, const SweepDirs& sd, const double* const vo
   const double* __restrict pv  = pre_vol;
   const double* __restrict r   = rho;
   double* __restrict pm        = post_mass;
-  Range3 rg                    = L.cells(kHalo);
-  forRange(L, rg, [&](long c) { pm[c] = r[c] * (pv[c] - (vfd[c + s] - vfd[c])); });
+  const Range3 rg              = L.cells(kHalo);
+  auto row = [&](long base, int lo, int hi) {
+    for (int i = lo; i < hi; ++i) {
+      const long c = base + i;
+      pm[c]        = r[c] * (pv[c] - (vfd[c + s] - vfd[c]));
+    }
+  };
+  for (int k = rg.lo[2]; k < rg.hi[2]; ++k) {
+    for (int j = rg.lo[1]; j < rg.hi[1]; ++j) {
+      const long base = L.idx(0, j, k);
+      if (j >= 0 && j < L.n[1] && k >= 0 && k < L.n[2]) {
+        row(base, rg.lo[0], 0);  // a row through the owned cells: its halo ends
+        row(base, L.n[0], rg.hi[0]);
+      } else {
+        row(base, rg.lo[0], rg.hi[0]);
+      }
+    }
+  }
 }
 
 namespace {

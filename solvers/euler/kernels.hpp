@@ -183,12 +183,14 @@ void preVolumeKernel(const Layout& L, const Geometry& g, const SweepDirs& sd,
 /// mass-weighted quantities = mass flux times their limited upwind values.
 void faceFluxKernel(const Layout& L, const SweepDirs& sd, const double* const vol_flux[3],
                     const double* pre_vol, const AdvectedCells& f, const SweepFluxes& out) noexcept;
-/// Update owned cells in place from the stored fluxes. Returns the number of cells left with a
-/// bad state (negative mass or energy, non-positive volume, non-finite).
+/// Update owned cells in place from the stored fluxes, and their post_mass = rho * post-sweep
+/// volume. Returns the number of cells left with a bad state (negative mass or energy,
+/// non-positive volume, non-finite).
 long cellAdvectKernel(const Layout& L, const SweepDirs& sd, const double* const vol_flux[3],
-                      const double* pre_vol, const SweepFluxes& fl,
-                      const AdvectedCells& f) noexcept;
-/// post_mass = rho * post-sweep volume on cells(2).
+                      const double* pre_vol, const SweepFluxes& fl, const AdvectedCells& f,
+                      double* post_mass) noexcept;
+/// post_mass = rho * post-sweep volume on the halo cells of cells(2) (after the exchange of rho;
+/// cellAdvectKernel wrote the owned ones).
 void postMassKernel(const Layout& L, const SweepDirs& sd, const double* const vol_flux[3],
                     const double* pre_vol, const double* rho, double* post_mass) noexcept;
 

@@ -774,7 +774,7 @@ void Solver::ledgerCellFaces(int d) {
         for (int i = r.lo[0]; i < r.hi[0]; ++i) {
           const long face = L_.idx(i, j, k) + (side == 0 ? 0 : s);
           ledger_.mass += sign * f_.mass_flux[face];
-          ledger_.energy += sign * f_.post_mass[face];  // energy flux scratch
+          ledger_.energy += sign * f_.p_half[face];  // energy flux scratch
         }
       }
     }
@@ -874,7 +874,7 @@ void Solver::remap(double dt) {
   ac.e   = f_.e.data();
   SweepFluxes fl{};
   fl.mass   = f_.mass_flux.data();
-  fl.energy = f_.post_mass.data();
+  fl.energy = f_.p_half.data();  // the predicted pressure is scratch after the Lagrange step
   if (strength_) {
     for (int i = 0; i < 6; ++i) ac.extra[i] = f_.s[i].data();
     ac.extra[6] = f_.eps_p.data();
@@ -899,7 +899,8 @@ void Solver::remap(double dt) {
     preVolumeKernel(L_, g_, sd, cvf, pre_vol);
     faceFluxKernel(L_, sd, cvf, pre_vol, ac, fl);
     ledgerCellFaces(d);
-    check(cellAdvectKernel(L_, sd, cvf, pre_vol, fl, ac), kRemap, "advection");
+    check(cellAdvectKernel(L_, sd, cvf, pre_vol, fl, ac, f_.post_mass.data()), kRemap,
+          "advection");
     auto th = Clock::now();
     if (strength_ && void_) {
       halo_.exchange({HaloField::cell(f_.rho.data()), HaloField::cell(f_.e.data()),
