@@ -29,12 +29,16 @@ double seconds(Clock::time_point a) {
   return std::chrono::duration<double>(Clock::now() - a).count();
 }
 
-/// Array passes (one double read or written per padded entry) of one step, from the kernels of
-/// the default (tensor viscosity) path: EOS 4, viscosity 11 (divergence 4, coefficient 7), dt 7,
-/// nodal mass 2, predictor 8, accelerate 10 (v_old -> v_new, no copy), corrector 12, volume
-/// fluxes 9, per sweep (pre-volume 4, face fluxes 6, cell update 8, post mass 4, node mass 2,
-/// dual flux 2, momentum fluxes 9, node update 13) x 3, DeBar 11.
-constexpr int kPassesPerStep = 4 + 11 + 7 + 2 + 8 + 10 + 12 + 9 + 3 * 48 + 11;
+/// Array passes (one double read or written per padded entry, from or to memory) of one step,
+/// from the kernels of the default (tensor viscosity) path: EOS 4, viscosity with the time step
+/// 11 (divergence 4, coefficient and time step 7), nodal mass 2, predictor 8, accelerate 10
+/// (v_old -> v_new, no copy), corrector 12, volume fluxes 9, per sweep (pre-volume 4, face fluxes
+/// 6, cell update with the post-sweep mass 9, node mass 2, dual flux 1, momentum fluxes 3, node
+/// update 5) x 3, DeBar 11. The momentum remap runs one plane of nodes at a time: its dual and
+/// momentum fluxes stay in plane buffers, and the node update reads the plane's nodal masses and
+/// velocities from cache, so those are not counted (before: 218 passes, with dt 7, post mass 4
+/// and the momentum remap's 26 per sweep as full-array passes).
+constexpr int kPassesPerStep = 4 + 11 + 2 + 8 + 10 + 12 + 9 + 3 * (4 + 6 + 9 + 2 + 1 + 3 + 5) + 11;
 
 /// The same traffic as a triad a = b + s c over arrays of `n` doubles: 3 passes per sweep.
 double floorSeconds(long n, int passes, int repeats) {
@@ -112,7 +116,8 @@ int main(int argc, char** argv) {
     std::printf("  bytes per cell: %.0f (%.0f per padded entry x %.3f padded entries per owned cell)\n",
                 solver.bytesPerCell(), solver.bytesPerEntry(), solver.bytesPerCell() / solver.bytesPerEntry());
     std::printf("  time per cell per step: %.1f ns\n", ns);
-    std::printf("    eos %.1f  viscosity %.1f  dt %.1f  lagrange %.1f  remap %.1f  halo %.1f ns\n",
+    std::printf("    eos %.1f  viscosity (with the local dt) %.1f  dt (reduction) %.1f  lagrange %.1f  "
+                "remap %.1f  halo %.1f ns\n",
                 (tm.eos - before.eos) * per, (tm.viscosity - before.viscosity) * per,
                 (tm.dt - before.dt) * per, (tm.lagrange - before.lagrange) * per,
                 (tm.remap - before.remap) * per, (tm.halo - before.halo) * per);

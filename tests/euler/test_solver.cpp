@@ -331,6 +331,56 @@ TEST(EulerViscosity, LimiterSwitchesSmoothCompressionOffAndAJumpOn) {
   EXPECT_EQ(pc.mu[pc.L.idx(3, 3, 3)], 0.0);
 }
 
+TEST(EulerViscosity, TimeStepInTheViscosityLoopIsTheTimeStepKernels) {
+  // tensorViscosityDtKernel (the time step computed in the viscosity's loop) against
+  // tensorViscosityKernel + dtKernel on a rough velocity field over a 9 x 7 x 5 block with
+  // unequal cells: the same mu everywhere and the same dt, limiting cell, reason and direction.
+  // A halo cell with a huge sound speed must not limit the step (only owned cells count), and
+  // an inactive direction is left out.
+  const Layout L{{9, 7, 5}, {0, 0, 0}, {9, 7, 5}};
+  Geometry g;
+  g.dx[0] = 0.1, g.dx[1] = 0.13, g.dx[2] = 0.05;
+  g.area[0] = g.dx[1] * g.dx[2], g.area[1] = g.dx[0] * g.dx[2], g.area[2] = g.dx[0] * g.dx[1];
+  g.volume = g.dx[0] * g.dx[1] * g.dx[2];
+  Array v[3], rho(L.size), c(L.size), theta_a(L.size, 0.0), theta_b(L.size, 0.0),
+      mu_a(L.size, 0.0), mu_b(L.size, 0.0), scratch(L.size, 0.0);
+  unsigned long x = 12345;
+  auto rnd = [&]() {  // uniform in [0, 1)
+    x = x * 6364136223846793005UL + 1442695040888963407UL;
+    return static_cast<double>(x >> 11) / 9007199254740992.0;
+  };
+  for (int d = 0; d < 3; ++d) {
+    v[d].resize(L.size);
+    for (auto& a : v[d]) a = 4.0 * rnd() - 2.0;
+  }
+  for (long i = 0; i < L.size; ++i) rho[i] = 0.5 + rnd(), c[i] = 1.0 + rnd();
+  c[L.idx(-1, 3, 2)] = 1e6;  // in the halo ring of cells(1): computed, but not a limiter
+  const double* vel[3] = {v[0].data(), v[1].data(), v[2].data()};
+  ViscosityCoeffs k;
+  double dt[2] = {0, 0};
+  for (const bool z_active : {true, false}) {
+    const bool active[3] = {true, true, z_active};
+    const DtResult fused = tensorViscosityDtKernel(L, L.cells(1), g, k, active, vel, rho.data(),
+                                                   c.data(), theta_a.data(), mu_a.data());
+    tensorViscosityKernel(L, L.cells(1), g, k, vel, rho.data(), c.data(), theta_b.data(),
+                          mu_b.data());
+    const DtResult ref = dtKernel(L, L.cells(0), g, active, vel, rho.data(), c.data(), nullptr,
+                                  mu_b.data(), 1.0, scratch.data());
+    std::printf("z %s: dt %.17g (reference %.17g), cell %ld (%ld), reason %d (%d), dir %d (%d)\n",
+                z_active ? "active" : "inactive", fused.dt, ref.dt, fused.cell, ref.cell,
+                fused.reason, ref.reason, fused.dir, ref.dir);
+    EXPECT_EQ(mu_a, mu_b);
+    EXPECT_EQ(fused.dt, ref.dt);
+    EXPECT_EQ(fused.cell, ref.cell);
+    EXPECT_EQ(fused.reason, ref.reason);
+    EXPECT_EQ(fused.dir, ref.dir);
+    EXPECT_GT(fused.dt, 0.0);
+    EXPECT_LT(fused.dt, 0.05);  // at most dx_min / c_min
+    dt[z_active ? 0 : 1] = fused.dt;
+  }
+  EXPECT_LT(dt[0], dt[1]);  // the smallest cells are along z: without z the step is larger
+}
+
 // --- DeBar's fix with a negative defect (kernels.hpp: debarKernel) ----------------------------
 
 TEST(EulerDebar, NegativeDefectNeverTakesMoreThanItsShareAndKeepsTheRestAsDebt) {
