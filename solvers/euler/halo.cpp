@@ -122,8 +122,10 @@ void Halo::fillPhysical(int d, int side, const HaloField& f) {
         break;
     }
   }
-  // The innermost loop runs over contiguous entries: on the y and z faces a face row along a
-  // (x); on the x faces, whose face rows are strided, the ghosts of one row along x (adjacent).
+  // One face row (along a, the faster of the other two directions) per ghost: contiguous on the
+  // y and z faces, stride padded[0] on the x faces. Filling the x faces row by row along x
+  // instead (the ghosts of one row are adjacent) was slower: 1 rank, 96^3, halo 12-23 against
+  // 8-16 ns per cell and step (the hardware prefetcher follows the constant stride).
   const int na = L_.padded[a];
   for (int jb = -kHalo; jb < L_.padded[b] - kHalo; ++jb) {
     std::array<int, 3> ix{};
@@ -131,24 +133,14 @@ void Halo::fillPhysical(int d, int side, const HaloField& f) {
     ix[b]           = jb;
     ix[d]           = 0;
     const long row0 = L_.idx(ix[0], ix[1], ix[2]);  // d-index 0 of this face row
-    if (d == 0) {
-      for (int ja = 0; ja < na; ++ja) {
-        const long r = row0 + ja * sa;
-        for (int m = 0; m < count; ++m) {
-          const Ghost& gh = ghost[m];
-          gh.x[r + gh.dst] = gh.src >= 0 ? gh.sign * gh.x[r + gh.src] : gh.value;
-        }
-      }
-    } else {
-      for (int m = 0; m < count; ++m) {
-        const Ghost& gh = ghost[m];
-        double* x       = gh.x;
-        const long go = row0 + gh.dst * sd, so = row0 + gh.src * sd;
-        if (gh.src >= 0) {
-          for (int ja = 0; ja < na; ++ja) x[go + ja] = gh.sign * x[so + ja];
-        } else {
-          for (int ja = 0; ja < na; ++ja) x[go + ja] = gh.value;
-        }
+    for (int m = 0; m < count; ++m) {
+      const Ghost& gh = ghost[m];
+      double* x       = gh.x;
+      const long go = row0 + gh.dst * sd, so = row0 + gh.src * sd;
+      if (gh.src >= 0) {
+        for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = gh.sign * x[so + ja * sa];
+      } else {
+        for (int ja = 0; ja < na; ++ja) x[go + ja * sa] = gh.value;
       }
     }
   }
