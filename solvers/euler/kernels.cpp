@@ -201,9 +201,47 @@ CELERIS_INLINE double jumpZ(const double* a, long i, long sy, long sz) noexcept 
 
 }  // namespace
 
-void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
-                           const ViscosityCoeffs& k, const double* const v[3], const double* rho,
-                           const double* c, double* theta, double* mu) noexcept {
+namespace {
+
+/// The CFL time step of cell i with the tensor viscosity (before the Courant factor): over the
+/// active directions the smallest of dx_d / (a_d + sqrt(a_d^2 + c^2)), a_d = kappa 2 mu / (rho
+/// dx_d) the viscous signal speed, and dx_d / |mean v_d| (advection). mu = m[i], also when the
+/// caller computed it in the same loop.
+CELERIS_INLINE double tensorCellDt(const double* __restrict vx, const double* __restrict vy,
+                                   const double* __restrict vz, long i, long sy, long sz,
+                                   double mu, double rho, double c, const double h[3],
+                                   const bool act[3], double tensor_kappa) noexcept {
+  constexpr double inf = std::numeric_limits<double>::infinity(), big = 1e300;
+  const double kq      = tensor_kappa * 2.0 * mu / rho;  // 2 mu / rho: a_d = kq / dx_d
+  const double c2      = c * c;
+  const double um[3]   = {
+      0.125 * ((vx[i] + vx[i + 1]) + (vx[i + sy] + vx[i + sy + 1]) +
+               (vx[i + sz] + vx[i + sz + 1]) + (vx[i + sz + sy] + vx[i + sz + sy + 1])),
+      0.125 * ((vy[i] + vy[i + 1]) + (vy[i + sy] + vy[i + sy + 1]) +
+               (vy[i + sz] + vy[i + sz + 1]) + (vy[i + sz + sy] + vy[i + sz + sy + 1])),
+      0.125 * ((vz[i] + vz[i + 1]) + (vz[i + sy] + vz[i + sy + 1]) +
+               (vz[i + sz] + vz[i + sz + 1]) + (vz[i + sz + sy] + vz[i + sz + sy + 1]))};
+  double t = inf;
+#pragma GCC unroll 3
+  for (int d = 0; d < 3; ++d) {
+    const double vs  = kq / h[d];
+    const double sig = vs + std::sqrt(vs * vs + c2);
+    const double ts  = h[d] / (sig > h[d] / big ? sig : h[d] / big);
+    const double au  = std::fabs(um[d]);
+    const double ta  = h[d] / (au > h[d] / big ? au : h[d] / big);
+    const double td  = ts < ta ? ts : ta;
+    t                = act[d] && td < t ? td : t;
+  }
+  return t;
+}
+
+/// The tensor viscosity on `r` and, with kDt, the time step (tensorCellDt, kappa 1) of the owned
+/// cells in the same loop: their minimum and the first cell attaining it in `dt`.
+template <bool kDt>
+void tensorViscosityLoop(const Layout& L, const Range3& r, const Geometry& g,
+                         const ViscosityCoeffs& k, const bool active[3], const double* const v[3],
+                         const double* rho, const double* c, double* theta, double* mu,
+                         DtResult* dt) noexcept {
   // Written out without lambdas (GCC vectorises these loops, not the captured form).
   const double ix = 1.0 / g.dx[0], iy = 1.0 / g.dx[1], iz = 1.0 / g.dx[2];
   const double hx = g.dx[0], hy = g.dx[1], hz = g.dx[2];
@@ -237,11 +275,19 @@ void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
   // a flat cell is its long side (h_z = 14 h_y in the seed): mu / rho = c1 c h_z made the step
   // 8x smaller (viscous signal along y). A shock has |theta| h / c >~ 1e-3.
   constexpr double tiny = 1e-200, kNoise = 1e-4;
+  constexpr double inf  = std::numeric_limits<double>::infinity();
   const double floor_per_c = kNoise / std::min(hx, std::min(hy, hz));
+  const double hh[3]       = {hx, hy, hz};
+  const bool act[3]        = {active[0], active[1], active[2]};
+  const int n0             = L.n[0];
+  double best              = inf;
+  long best_row            = -1;
   for (int kk = r.lo[2]; kk < r.hi[2]; ++kk) {
     for (int j = r.lo[1]; j < r.hi[1]; ++j) {
-      const long base = L.idx(0, j, kk);
-#pragma omp simd
+      const long base    = L.idx(0, j, kk);
+      const bool own_row = j >= 0 && j < L.n[1] && kk >= 0 && kk < L.n[2];
+      double row_min     = inf;
+#pragma omp simd reduction(min : row_min)
       for (int ii = r.lo[0]; ii < r.hi[0]; ++ii) {
         const long i    = base + ii;
         const double t  = th[i];
@@ -265,10 +311,82 @@ void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
         const double at  = std::fabs(t);
         const double keep = psi < 1.0 ? 1.0 - psi : 0.0;  // psi may round to just above 1
         const double val  = keep * rh[i] * l * (c2 * l * at + c1 * cc[i]);
-        m[i]             = comp ? val : 0.0;
+        const double mi   = comp ? val : 0.0;
+        m[i]              = mi;
+        if constexpr (kDt) {
+          const bool own  = own_row & (ii >= 0) & (ii < n0);
+          const double ti = tensorCellDt(vx, vy, vz, i, sy, sz, mi, rh[i], cc[i], hh, act, 1.0);
+          const double tm = own ? ti : inf;
+          row_min         = tm < row_min ? tm : row_min;
+        }
+      }
+      if (kDt && row_min < best) {
+        best     = row_min;
+        best_row = base;
       }
     }
   }
+  if constexpr (kDt) {
+    dt->dt   = best;
+    dt->cell = -1;
+    // the first cell of the first row attaining the minimum (the same arithmetic, scalar)
+    for (int ii = 0; ii < n0 && best_row >= 0; ++ii) {
+      const long i = best_row + ii;
+      if (tensorCellDt(vx, vy, vz, i, sy, sz, m[i], rh[i], cc[i], hh, act, 1.0) == best) {
+        dt->cell = i;
+        break;
+      }
+    }
+  }
+}
+
+/// Why cell res.cell limits the step res.dt: sound speed with viscosity (reason 0) or advection
+/// (1), and along which direction.
+void dtReason(const Layout& L, const Geometry& g, const bool active[3], const double* const v[3],
+              const double* rho, const double* c, const double* const q[3], const double* mu,
+              double tensor_kappa, DtResult& res) noexcept {
+  const auto o     = L.cellNodes();
+  const double big = 1e300;
+  const long i     = res.cell;
+  #pragma GCC unroll 8
+  for (int d = 0; d < 3; ++d) {
+    if (!active[d]) continue;
+    const double* a = v[d];
+    double vs       = 0.0;
+    if (mu) {
+      vs = tensor_kappa * 2.0 * mu[i] / rho[i] / g.dx[d];
+    } else {
+      const double j   = diagJump(a, i, o, d);
+      const double den = rho[i] * std::max(-j, 0.0);
+      vs               = den > 0.0 ? 2.0 * q[d][i] / den : 0.0;
+    }
+    const double sig = vs + std::sqrt(vs * vs + c[i] * c[i]);
+    const double um = std::fabs(0.125 * ((a[i + o[0]] + a[i + o[1]]) + (a[i + o[2]] + a[i + o[3]]) +
+                                         (a[i + o[4]] + a[i + o[5]]) + (a[i + o[6]] + a[i + o[7]])));
+    const double ts = g.dx[d] / std::max(sig, g.dx[d] / big);
+    const double ta = g.dx[d] / std::max(um, g.dx[d] / big);
+    if (ts == res.dt) res.reason = 0, res.dir = d;
+    if (ta == res.dt) res.reason = 1, res.dir = d;
+  }
+}
+
+}  // namespace
+
+void tensorViscosityKernel(const Layout& L, const Range3& r, const Geometry& g,
+                           const ViscosityCoeffs& k, const double* const v[3], const double* rho,
+                           const double* c, double* theta, double* mu) noexcept {
+  const bool active[3] = {true, true, true};
+  tensorViscosityLoop<false>(L, r, g, k, active, v, rho, c, theta, mu, nullptr);
+}
+
+DtResult tensorViscosityDtKernel(const Layout& L, const Range3& r, const Geometry& g,
+                                 const ViscosityCoeffs& k, const bool active[3],
+                                 const double* const v[3], const double* rho, const double* c,
+                                 double* theta, double* mu) noexcept {
+  DtResult res;
+  tensorViscosityLoop<true>(L, r, g, k, active, v, rho, c, theta, mu, &res);
+  if (res.cell >= 0) dtReason(L, g, active, v, rho, c, nullptr, mu, 1.0, res);
+  return res;
 }
 
 void tensorViscousStress(const Layout& L, long cell, const Geometry& g, double mu,
@@ -296,9 +414,8 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
   const double inf  = std::numeric_limits<double>::infinity();
   const double big  = 1e300;
   double best       = inf;
-  // the viscous signal speed of a cell along d
+  // the viscous signal speed of a cell along d (directional viscosity)
   auto visc = [&](const double* a, long i, int d) {
-    if (mu) return tensor_kappa * 2.0 * mu[i] / (rho[i] * g.dx[d]);
     const double j   = diagJump(a, i, o, d);
     const double den = rho[i] * std::max(-j, 0.0);
     return den > 0.0 ? 2.0 * q[d][i] / den : 0.0;
@@ -313,8 +430,8 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
     const double* __restrict rh = rho;
     const double* __restrict cc = c;
     double* __restrict out      = scratch;
-    const double hx = g.dx[0], hy = g.dx[1], hz = g.dx[2];
-    const bool ax = active[0], ay = active[1], az = active[2];
+    const double hh[3] = {g.dx[0], g.dx[1], g.dx[2]};
+    const bool act[3]  = {active[0], active[1], active[2]};
     // written out (no lambdas): GCC vectorises this form, not the captured one
     double mn = inf;
     for (int k = r.lo[2]; k < r.hi[2]; ++k) {
@@ -322,30 +439,9 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
         const long base = L.idx(0, j, k);
 #pragma omp simd reduction(min : mn)
         for (int ii = r.lo[0]; ii < r.hi[0]; ++ii) {
-          const long i    = base + ii;
-          const double kq = tensor_kappa * 2.0 * m[i] / rh[i];  // 2 mu / rho: a_d = kq / dx_d
-          const double c2 = cc[i] * cc[i];
-          const double um[3] = {
-              0.125 * ((vx[i] + vx[i + 1]) + (vx[i + sy] + vx[i + sy + 1]) +
-                       (vx[i + sz] + vx[i + sz + 1]) + (vx[i + sz + sy] + vx[i + sz + sy + 1])),
-              0.125 * ((vy[i] + vy[i + 1]) + (vy[i + sy] + vy[i + sy + 1]) +
-                       (vy[i + sz] + vy[i + sz + 1]) + (vy[i + sz + sy] + vy[i + sz + sy + 1])),
-              0.125 * ((vz[i] + vz[i + 1]) + (vz[i + sy] + vz[i + sy + 1]) +
-                       (vz[i + sz] + vz[i + sz + 1]) + (vz[i + sz + sy] + vz[i + sz + sy + 1]))};
-          const double hh[3] = {hx, hy, hz};
-          const bool act[3]  = {ax, ay, az};
-          double t           = inf;
-#pragma GCC unroll 3
-          for (int d = 0; d < 3; ++d) {
-            const double h   = hh[d];
-            const double vs  = kq / h;
-            const double sig = vs + std::sqrt(vs * vs + c2);
-            const double ts  = h / (sig > h / big ? sig : h / big);
-            const double au  = std::fabs(um[d]);
-            const double ta  = h / (au > h / big ? au : h / big);
-            const double td  = ts < ta ? ts : ta;
-            t                = act[d] && td < t ? td : t;
-          }
+          const long i   = base + ii;
+          const double t = tensorCellDt(vx, vy, vz, i, sy, sz, m[i], rh[i], cc[i], hh, act,
+                                        tensor_kappa);
           out[i] = t;
           mn     = t < mn ? t : mn;
         }
@@ -388,20 +484,7 @@ DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const boo
       }
     }
   }
-  const long i = res.cell;
-  #pragma GCC unroll 8
-  for (int d = 0; d < 3; ++d) {
-    if (!active[d]) continue;
-    const double* a   = v[d];
-    const double vs   = mu ? tensor_kappa * 2.0 * mu[i] / rho[i] / g.dx[d] : visc(a, i, d);
-    const double sig  = vs + std::sqrt(vs * vs + c[i] * c[i]);
-    const double um = std::fabs(0.125 * ((a[i + o[0]] + a[i + o[1]]) + (a[i + o[2]] + a[i + o[3]]) +
-                                         (a[i + o[4]] + a[i + o[5]]) + (a[i + o[6]] + a[i + o[7]])));
-    const double ts = g.dx[d] / std::max(sig, g.dx[d] / big);
-    const double ta = g.dx[d] / std::max(um, g.dx[d] / big);
-    if (ts == best) res.reason = 0, res.dir = d;
-    if (ta == best) res.reason = 1, res.dir = d;
-  }
+  dtReason(L, g, active, v, rho, c, q, mu, tensor_kappa, res);
   return res;
 }
 
@@ -493,12 +576,25 @@ CELERIS_INLINE void cellKinematics(const double* const u[3], const double* const
 }
 
 template <class Eos, bool kStrength, bool kVoid, bool kTensor>
-long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, const Eos& eos,
-                   const CellState& cs, const double* const v[3], double* p_half) noexcept {
+long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, const Eos& eos_in,
+                   const CellState& cs, const double* const v_in[3], double* p_half) noexcept {
   const auto o   = L.cellNodes();
   const double V = k.g.volume, h = 0.5 * k.dt;
   double w[3];
   edgeWeights(k.g, w);
+  // Everything the loop reads besides the cell's entries is a local copy: GCC vectorises the
+  // loop only when it can keep the arrays' addresses and the constants in registers.
+  const Geometry g = k.g;
+  const Eos eos    = eos_in;
+  const double* v[3]            = {v_in[0], v_in[1], v_in[2]};
+  const double* __restrict rho  = cs.rho;
+  const double* __restrict e    = cs.e;
+  const double* __restrict p    = cs.p;
+  const double* __restrict mu   = cs.mu;
+  const double* __restrict phi_ = cs.phi;
+  const double* q[3]            = {cs.q[0], cs.q[1], cs.q[2]};
+  const double* s[6]            = {cs.s[0], cs.s[1], cs.s[2], cs.s[3], cs.s[4], cs.s[5]};
+  double* __restrict out        = p_half;
   return forRangeCount(L, r, [&](long i) -> long {
     double gr[3][3], edge = 0.0;
     if constexpr (kTensor) {
@@ -509,22 +605,22 @@ long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
       #pragma GCC unroll 8
       for (int d = 0; d < 3; ++d) gr[d][d] = diagJump(v[d], i, o, d);
     }
-    const double m  = cs.rho[i] * V;
-    const double dv = gr[0][0] * k.g.area[0] + gr[1][1] * k.g.area[1] + gr[2][2] * k.g.area[2];
+    const double m  = rho[i] * V;
+    const double dv = gr[0][0] * g.area[0] + gr[1][1] * g.area[1] + gr[2][2] * g.area[2];
     const double vh = V + h * dv;
     double qq[3]    = {0.0, 0.0, 0.0};
-    if constexpr (!kTensor) qq[0] = cs.q[0][i], qq[1] = cs.q[1][i], qq[2] = cs.q[2][i];
+    if constexpr (!kTensor) qq[0] = q[0][i], qq[1] = q[1][i], qq[2] = q[2][i];
     double sv[6];
     const double* sp = nullptr;
-    const double phi = kVoid ? cs.phi[i] : 1.0;
+    const double phi = kVoid ? phi_[i] : 1.0;
     if constexpr (kStrength) {
       #pragma GCC unroll 8
-      for (int n = 0; n < 6; ++n) sv[n] = cs.s[n][i];
+      for (int n = 0; n < 6; ++n) sv[n] = s[n][i];
       sp = sv;
     }
-    double work = stressWork(cs.p[i], qq, sp, phi, gr, k.g);
-    if constexpr (kTensor) work += cs.mu[i] * edge;
-    const double eh   = m > 0.0 ? cs.e[i] + h * work / m : cs.e[i];
+    double work = stressWork(p[i], qq, sp, phi, gr, g);
+    if constexpr (kTensor) work += mu[i] * edge;
+    const double eh   = m > 0.0 ? e[i] + h * work / m : e[i];
     const double rh   = m / vh;
     double ph, ch;
     bool ok;
@@ -539,7 +635,7 @@ long predictorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
     } else {
       ok = eos.eval(rh, eh, ph, ch);
     }
-    p_half[i] = ph;
+    out[i] = ph;
     return !(ok & (vh > 0.0));
   });
 }
@@ -637,6 +733,7 @@ void accelerateLoop(const Layout& L, const Range3& nodes, const StepConstants& k
   const double dt = k.dt;
   double w[3];
   edgeWeights(k.g, w);
+  const double wx = w[0], wy = w[1], wz = w[2];
   const double* __restrict ux = v_old[0];
   const double* __restrict uy = v_old[1];
   const double* __restrict uz = v_old[2];
@@ -648,57 +745,66 @@ void accelerateLoop(const Layout& L, const Range3& nodes, const StepConstants& k
   const double* __restrict qx = cs.q[0];
   const double* __restrict qy = cs.q[1];
   const double* __restrict qz = cs.q[2];
-  forRange(L, nodes, [&](long n) {
-    double f[3];
-    if constexpr (kStrength) {
-      gatherForce<true>(L, n, k, cs, p_half, v_old, nullptr, f);
-    } else {
-      // cells (i-1|i, j-1|j, k-1|k) around node n
-      const long c0 = n - 1 - sy - sz, c1 = n - sy - sz, c2 = n - 1 - sz, c3 = n - sz;
-      const long c4 = n - 1 - sy, c5 = n - sy, c6 = n - 1, c7 = n;
-      if constexpr (kTensor) {
-        f[0] = ax * ((ph[c0] + ph[c2] + ph[c4] + ph[c6]) - (ph[c1] + ph[c3] + ph[c5] + ph[c7]));
-        f[1] = ay * ((ph[c0] + ph[c1] + ph[c4] + ph[c5]) - (ph[c2] + ph[c3] + ph[c6] + ph[c7]));
-        f[2] = az * ((ph[c0] + ph[c1] + ph[c2] + ph[c3]) - (ph[c4] + ph[c5] + ph[c6] + ph[c7]));
-        // the tensor viscosity's edges at n: each edge of direction d is shared by 4 cells
-        const double m0 = mu[c0], m1 = mu[c1], m2 = mu[c2], m3 = mu[c3];
-        const double m4 = mu[c4], m5 = mu[c5], m6 = mu[c6], m7 = mu[c7];
-        const double kxp = w[0] * ((m1 + m3) + (m5 + m7)), kxm = w[0] * ((m0 + m2) + (m4 + m6));
-        const double kyp = w[1] * ((m2 + m3) + (m6 + m7)), kym = w[1] * ((m0 + m1) + (m4 + m5));
-        const double kzp = w[2] * ((m4 + m5) + (m6 + m7)), kzm = w[2] * ((m0 + m1) + (m2 + m3));
-        const double* __restrict uu[3] = {ux, uy, uz};
-        #pragma GCC unroll 8
-        for (int a = 0; a < 3; ++a) {
-          const double* __restrict x = uu[a];
-          const double x0            = x[n];
-          f[a] += (kxp * (x[n + 1] - x0) + kxm * (x[n - 1] - x0)) +
-                  (kyp * (x[n + sy] - x0) + kym * (x[n - sy] - x0)) +
-                  (kzp * (x[n + sz] - x0) + kzm * (x[n - sz] - x0));
+  const double* __restrict ms = mass;
+  // written out (no lambda): GCC vectorises this form, not the captured one
+  for (int kk = nodes.lo[2]; kk < nodes.hi[2]; ++kk) {
+    for (int j = nodes.lo[1]; j < nodes.hi[1]; ++j) {
+      const long base = L.idx(0, j, kk);
+#pragma omp simd
+      for (int ii = nodes.lo[0]; ii < nodes.hi[0]; ++ii) {
+        const long n = base + ii;
+        double f[3];
+        if constexpr (kStrength) {
+          gatherForce<true>(L, n, k, cs, p_half, v_old, nullptr, f);
+        } else {
+          // cells (i-1|i, j-1|j, k-1|k) around node n
+          const long c0 = n - 1 - sy - sz, c1 = n - sy - sz, c2 = n - 1 - sz, c3 = n - sz;
+          const long c4 = n - 1 - sy, c5 = n - sy, c6 = n - 1, c7 = n;
+          if constexpr (kTensor) {
+            f[0] = ax * ((ph[c0] + ph[c2] + ph[c4] + ph[c6]) - (ph[c1] + ph[c3] + ph[c5] + ph[c7]));
+            f[1] = ay * ((ph[c0] + ph[c1] + ph[c4] + ph[c5]) - (ph[c2] + ph[c3] + ph[c6] + ph[c7]));
+            f[2] = az * ((ph[c0] + ph[c1] + ph[c2] + ph[c3]) - (ph[c4] + ph[c5] + ph[c6] + ph[c7]));
+            // the tensor viscosity's edges at n: each edge of direction d is shared by 4 cells
+            const double m0 = mu[c0], m1 = mu[c1], m2 = mu[c2], m3 = mu[c3];
+            const double m4 = mu[c4], m5 = mu[c5], m6 = mu[c6], m7 = mu[c7];
+            const double kxp = wx * ((m1 + m3) + (m5 + m7)), kxm = wx * ((m0 + m2) + (m4 + m6));
+            const double kyp = wy * ((m2 + m3) + (m6 + m7)), kym = wy * ((m0 + m1) + (m4 + m5));
+            const double kzp = wz * ((m4 + m5) + (m6 + m7)), kzm = wz * ((m0 + m1) + (m2 + m3));
+            auto edges = [&](const double* __restrict x) {
+              const double x0 = x[n];
+              return (kxp * (x[n + 1] - x0) + kxm * (x[n - 1] - x0)) +
+                     (kyp * (x[n + sy] - x0) + kym * (x[n - sy] - x0)) +
+                     (kzp * (x[n + sz] - x0) + kzm * (x[n - sz] - x0));
+            };
+            f[0] += edges(ux);
+            f[1] += edges(uy);
+            f[2] += edges(uz);
+          } else {
+            // P_d = p + q_d
+            f[0] = ax * (((ph[c0] + qx[c0]) + (ph[c2] + qx[c2]) + (ph[c4] + qx[c4]) + (ph[c6] + qx[c6])) -
+                         ((ph[c1] + qx[c1]) + (ph[c3] + qx[c3]) + (ph[c5] + qx[c5]) + (ph[c7] + qx[c7])));
+            f[1] = ay * (((ph[c0] + qy[c0]) + (ph[c1] + qy[c1]) + (ph[c4] + qy[c4]) + (ph[c5] + qy[c5])) -
+                         ((ph[c2] + qy[c2]) + (ph[c3] + qy[c3]) + (ph[c6] + qy[c6]) + (ph[c7] + qy[c7])));
+            f[2] = az * (((ph[c0] + qz[c0]) + (ph[c1] + qz[c1]) + (ph[c2] + qz[c2]) + (ph[c3] + qz[c3])) -
+                         ((ph[c4] + qz[c4]) + (ph[c5] + qz[c5]) + (ph[c6] + qz[c6]) + (ph[c7] + qz[c7])));
+          }
         }
-      } else {
-        // P_d = p + q_d
-        f[0] = ax * (((ph[c0] + qx[c0]) + (ph[c2] + qx[c2]) + (ph[c4] + qx[c4]) + (ph[c6] + qx[c6])) -
-                     ((ph[c1] + qx[c1]) + (ph[c3] + qx[c3]) + (ph[c5] + qx[c5]) + (ph[c7] + qx[c7])));
-        f[1] = ay * (((ph[c0] + qy[c0]) + (ph[c1] + qy[c1]) + (ph[c4] + qy[c4]) + (ph[c5] + qy[c5])) -
-                     ((ph[c2] + qy[c2]) + (ph[c3] + qy[c3]) + (ph[c6] + qy[c6]) + (ph[c7] + qy[c7])));
-        f[2] = az * (((ph[c0] + qz[c0]) + (ph[c1] + qz[c1]) + (ph[c2] + qz[c2]) + (ph[c3] + qz[c3])) -
-                     ((ph[c4] + qz[c4]) + (ph[c5] + qz[c5]) + (ph[c6] + qz[c6]) + (ph[c7] + qz[c7])));
+        double m = ms[n];
+        if constexpr (kHook) {
+          if (f_ext[0]) {
+            f[0] += f_ext[0][n];
+            f[1] += f_ext[1][n];
+            f[2] += f_ext[2][n];
+          }
+          if (dm_ext) m += dm_ext[n];
+        }
+        const double wt = m > 0.0 ? dt / m : 0.0;
+        vx[n]           = ux[n] + wt * f[0];
+        vy[n]           = uy[n] + wt * f[1];
+        vz[n]           = uz[n] + wt * f[2];
       }
     }
-    double m = mass[n];
-    if constexpr (kHook) {
-      if (f_ext[0]) {
-        f[0] += f_ext[0][n];
-        f[1] += f_ext[1][n];
-        f[2] += f_ext[2][n];
-      }
-      if (dm_ext) m += dm_ext[n];
-    }
-    const double wt = m > 0.0 ? dt / m : 0.0;
-    vx[n]           = ux[n] + wt * f[0];
-    vy[n]           = uy[n] + wt * f[1];
-    vz[n]           = uz[n] + wt * f[2];
-  });
+  }
 }
 
 }  // namespace
@@ -743,18 +849,33 @@ namespace {
 
 template <bool kStrength, bool kVoid, bool kTensor>
 long correctorLoop(const Layout& L, const Range3& r, const StepConstants& k, const Material& mat,
-                   const CellState& cs, const double* p_half, const double* const v[3],
-                   const double* const u[3], const CorrectorOut& out) noexcept {
+                   const CellState& cs, const double* p_half, const double* const v_in[3],
+                   const double* const u_in[3], const CorrectorOut& out) noexcept {
   const auto o   = L.cellNodes();
   const double V = k.g.volume, dt = k.dt;
   double w[3];
   edgeWeights(k.g, w);
-  const double* __restrict vx = v[0];
-  const double* __restrict vy = v[1];
-  const double* __restrict vz = v[2];
-  const double* __restrict ux = u[0];
-  const double* __restrict uy = u[1];
-  const double* __restrict uz = u[2];
+  // Everything the loop reads besides the cell's entries is a local copy: GCC vectorises the
+  // loop only when it can keep the arrays' addresses and the constants in registers. (rho and e
+  // are usually updated in place: no __restrict on them.)
+  const Geometry g              = k.g;
+  const double* v[3]            = {v_in[0], v_in[1], v_in[2]};
+  const double* u[3]            = {u_in[0], u_in[1], u_in[2]};
+  const double* __restrict vx   = v[0];
+  const double* __restrict vy   = v[1];
+  const double* __restrict vz   = v[2];
+  const double* __restrict ux   = u[0];
+  const double* __restrict uy   = u[1];
+  const double* __restrict uz   = u[2];
+  const double* rho             = cs.rho;
+  const double* e               = cs.e;
+  const double* __restrict mu   = cs.mu;
+  const double* __restrict phi_ = cs.phi;
+  const double* __restrict ph   = p_half;
+  const double* q[3]            = {cs.q[0], cs.q[1], cs.q[2]};
+  const double* s[6]            = {cs.s[0], cs.s[1], cs.s[2], cs.s[3], cs.s[4], cs.s[5]};
+  double* rho_out               = out.rho;
+  double* e_out                 = out.e;
   return forRangeCount(L, r, [&](long i) -> long {
     double gr[3][3], edge = 0.0;
     if constexpr (kTensor) {
@@ -773,24 +894,24 @@ long correctorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
       gr[1][1] = 0.5 * (diagJump(vy, i, o, 1) + diagJump(uy, i, o, 1));
       gr[2][2] = 0.5 * (diagJump(vz, i, o, 2) + diagJump(uz, i, o, 2));
     }
-    const double m  = cs.rho[i] * V;
-    const double dv = gr[0][0] * k.g.area[0] + gr[1][1] * k.g.area[1] + gr[2][2] * k.g.area[2];
+    const double m  = rho[i] * V;
+    const double dv = gr[0][0] * g.area[0] + gr[1][1] * g.area[1] + gr[2][2] * g.area[2];
     const double vl = V + dt * dv;
     double qq[3]    = {0.0, 0.0, 0.0};
-    if constexpr (!kTensor) qq[0] = cs.q[0][i], qq[1] = cs.q[1][i], qq[2] = cs.q[2][i];
-    const double phi   = kVoid ? cs.phi[i] : 1.0;
+    if constexpr (!kTensor) qq[0] = q[0][i], qq[1] = q[1][i], qq[2] = q[2][i];
+    const double phi   = kVoid ? phi_[i] : 1.0;
     double sv[6];
     const double* sp = nullptr;
     if constexpr (kStrength) {
       #pragma GCC unroll 8
-      for (int n = 0; n < 6; ++n) sv[n] = cs.s[n][i];
+      for (int n = 0; n < 6; ++n) sv[n] = s[n][i];
       sp = sv;
     }
-    double work = stressWork(p_half[i], qq, sp, phi, gr, k.g);
-    if constexpr (kTensor) work += cs.mu[i] * edge;
-    const double en   = m > 0.0 ? cs.e[i] + dt * work / m : cs.e[i];
-    out.e[i]          = en;
-    out.rho[i]        = m / vl;
+    double work = stressWork(ph[i], qq, sp, phi, gr, g);
+    if constexpr (kTensor) work += mu[i] * edge;
+    const double en   = m > 0.0 ? e[i] + dt * work / m : e[i];
+    e_out[i]          = en;
+    rho_out[i]        = m / vl;
     if constexpr (kStrength) {
       if (phi >= kPhiMin) {
         double Lg[3][3];  // velocity gradient over the mid-step volume
@@ -798,7 +919,7 @@ long correctorLoop(const Layout& L, const Range3& r, const StepConstants& k, con
         #pragma GCC unroll 8
         for (int a = 0; a < 3; ++a) {
           #pragma GCC unroll 8
-          for (int b = 0; b < 3; ++b) Lg[a][b] = gr[a][b] * k.g.area[b] / vmid;
+          for (int b = 0; b < 3; ++b) Lg[a][b] = gr[a][b] * g.area[b] / vmid;
         }
         jaumannRadialReturn(sv, out.eps_p[i], Lg, dt, mat.shear_modulus, mat.yield_stress);
       } else {
@@ -885,52 +1006,60 @@ void faceFluxLoop(const Layout& L, const SweepDirs& sd, const double* const vol_
   double* __restrict fphi      = out.phi_flux;
   const int n_extra            = kExtra ? f.n_extra : 0;
   constexpr double tiny        = 1e-300;
-  forRange(L, r, [&](long c) {
-    // candidates with the donor below (c - s) and above (c) the face; the sign picks one
-    const double vf   = vfd[c];
-    const double av   = std::fabs(vf);
-    const bool pos    = vf > 0.0;
-    const double pvl  = pv[c - s], pvr = pv[c];
-    const double nul  = std::min(1.0, av / pvl), nur = std::min(1.0, av / pvr);
-    double fm;
-    if constexpr (!kVoid) {
-      const double rl = faceValue(rho[c - s], rho[c - 2 * s], rho[c], nul);
-      const double rr = faceValue(rho[c], rho[c + s], rho[c - s], nur);
-      fm              = vf * (pos ? rl : rr);
-    } else {
-      const long D    = pos ? c - s : c;
-      const long U    = pos ? c - 2 * s : c + s;
-      const long N    = pos ? c : c - s;
-      const double nu = pos ? nul : nur;
-      const double pd = phi[D];
-      if (pd < kPhiMin) {
-        fm      = 0.0;
-        fphi[c] = 0.0;
-      } else {
-        const double pf  = std::clamp(faceValue(pd, phi[U], phi[N], nu), 0.0, 1.0);
-        const double rd  = rho[D] / pd;
-        const bool mixed = phi[U] < kPhiMin || phi[N] < kPhiMin;
-        const double rf  = mixed ? rd : faceValue(rd, rho[U] / phi[U], rho[N] / phi[N], nu);
-        fm               = vf * pf * rf;
-        fphi[c]          = vf * pf;
+  // written out (no lambda): GCC vectorises this form, not the captured one
+  for (int kk = r.lo[2]; kk < r.hi[2]; ++kk) {
+    for (int j = r.lo[1]; j < r.hi[1]; ++j) {
+      const long base = L.idx(0, j, kk);
+#pragma omp simd
+      for (int ii = r.lo[0]; ii < r.hi[0]; ++ii) {
+        const long c = base + ii;
+        // candidates with the donor below (c - s) and above (c) the face; the sign picks one
+        const double vf   = vfd[c];
+        const double av   = std::fabs(vf);
+        const bool pos    = vf > 0.0;
+        const double pvl  = pv[c - s], pvr = pv[c];
+        const double nul  = std::min(1.0, av / pvl), nur = std::min(1.0, av / pvr);
+        double fm;
+        if constexpr (!kVoid) {
+          const double rl = faceValue(rho[c - s], rho[c - 2 * s], rho[c], nul);
+          const double rr = faceValue(rho[c], rho[c + s], rho[c - s], nur);
+          fm              = vf * (pos ? rl : rr);
+        } else {
+          const long D    = pos ? c - s : c;
+          const long U    = pos ? c - 2 * s : c + s;
+          const long N    = pos ? c : c - s;
+          const double nu = pos ? nul : nur;
+          const double pd = phi[D];
+          if (pd < kPhiMin) {
+            fm      = 0.0;
+            fphi[c] = 0.0;
+          } else {
+            const double pf  = std::clamp(faceValue(pd, phi[U], phi[N], nu), 0.0, 1.0);
+            const double rd  = rho[D] / pd;
+            const bool mixed = phi[U] < kPhiMin || phi[N] < kPhiMin;
+            const double rf  = mixed ? rd : faceValue(rd, rho[U] / phi[U], rho[N] / phi[N], nu);
+            fm               = vf * pf * rf;
+            fphi[c]          = vf * pf;
+          }
+        }
+        fmass[c]         = fm;
+        const double am  = std::fabs(fm);
+        const double nml = std::min(1.0, am / std::max(rho[c - s] * pvl, tiny));
+        const double nmr = std::min(1.0, am / std::max(rho[c] * pvr, tiny));
+        const double el  = faceValue(e[c - s], e[c - 2 * s], e[c], nml);
+        const double er  = faceValue(e[c], e[c + s], e[c - s], nmr);
+        fener[c]         = fm * (pos ? el : er);
+        if constexpr (kExtra) {
+          for (int x = 0; x < n_extra; ++x) {
+            const double* a = f.extra[x];
+            const double al = faceValue(a[c - s], a[c - 2 * s], a[c], nml);
+            const double ar = faceValue(a[c], a[c + s], a[c - s], nmr);
+            out.extra[x][c] = fm * (pos ? al : ar);
+          }
+        }
       }
     }
-    fmass[c]         = fm;
-    const double am  = std::fabs(fm);
-    const double nml = std::min(1.0, am / std::max(rho[c - s] * pvl, tiny));
-    const double nmr = std::min(1.0, am / std::max(rho[c] * pvr, tiny));
-    const double el  = faceValue(e[c - s], e[c - 2 * s], e[c], nml);
-    const double er  = faceValue(e[c], e[c + s], e[c - s], nmr);
-    fener[c]         = fm * (pos ? el : er);
-    if constexpr (kExtra) {
-      for (int x = 0; x < n_extra; ++x) {
-        const double* a = f.extra[x];
-        const double al = faceValue(a[c - s], a[c - 2 * s], a[c], nml);
-        const double ar = faceValue(a[c], a[c + s], a[c - s], nmr);
-        out.extra[x][c] = fm * (pos ? al : ar);
-      }
-    }
-  });
+  }
 }
 
 }  // namespace
@@ -945,8 +1074,8 @@ void faceFluxKernel(const Layout& L, const SweepDirs& sd, const double* const vo
 }
 
 long cellAdvectKernel(const Layout& L, const SweepDirs& sd, const double* const vol_flux[3],
-                      const double* pre_vol, const SweepFluxes& fl,
-                      const AdvectedCells& f) noexcept {
+                      const double* pre_vol, const SweepFluxes& fl, const AdvectedCells& f,
+                      double* post_mass) noexcept {
   const int d      = sd.d;
   const long s     = L.stride[d];
   const double* __restrict vfd = vol_flux[d];
@@ -955,6 +1084,7 @@ long cellAdvectKernel(const Layout& L, const SweepDirs& sd, const double* const 
   const double* __restrict fe  = fl.energy;
   double* __restrict rho       = f.rho;
   double* __restrict e         = f.e;
+  double* __restrict pm        = post_mass;
   const long bad = forRangeCount(L, L.cells(0), [&](long c) -> long {
     const double pre_vol   = pv[c];
     const double post_vol  = pre_vol - (vfd[c + s] - vfd[c]);
@@ -965,8 +1095,10 @@ long cellAdvectKernel(const Layout& L, const SweepDirs& sd, const double* const 
     const double inv       = live ? r_inv : 0.0;
     const double en        = (e[c] * pre_mass + fe[c] - fe[c + s]) * inv;
     const double rn        = post_mass / post_vol;
+    const double rho_new   = live ? rn : 0.0;
     e[c]                   = en;
-    rho[c]                 = live ? rn : 0.0;
+    rho[c]                 = rho_new;
+    pm[c]                  = rho_new * post_vol;
     return !(std::isfinite(en) & (post_vol > 0.0) & (en >= 0.0) &
              (post_mass >= -1e-12 * std::fabs(pre_mass)));
   });
@@ -998,9 +1130,46 @@ void postMassKernel(const Layout& L, const SweepDirs& sd, const double* const vo
   const double* __restrict pv  = pre_vol;
   const double* __restrict r   = rho;
   double* __restrict pm        = post_mass;
-  Range3 rg                    = L.cells(kHalo);
-  forRange(L, rg, [&](long c) { pm[c] = r[c] * (pv[c] - (vfd[c + s] - vfd[c])); });
+  const Range3 rg              = L.cells(kHalo);
+  auto row = [&](long base, int lo, int hi) {
+    for (int i = lo; i < hi; ++i) {
+      const long c = base + i;
+      pm[c]        = r[c] * (pv[c] - (vfd[c + s] - vfd[c]));
+    }
+  };
+  for (int k = rg.lo[2]; k < rg.hi[2]; ++k) {
+    for (int j = rg.lo[1]; j < rg.hi[1]; ++j) {
+      const long base = L.idx(0, j, k);
+      if (j >= 0 && j < L.n[1] && k >= 0 && k < L.n[2]) {
+        row(base, rg.lo[0], 0);  // a row through the owned cells: its halo ends
+        row(base, L.n[0], rg.hi[0]);
+      } else {
+        row(base, rg.lo[0], rg.hi[0]);
+      }
+    }
+  }
 }
+
+namespace {
+
+/// Call f(node, slot) for the nodes of `r` in plane t normal to direction o (the range's o
+/// bounds are ignored), i fastest; slot is the node's index in a plane buffer
+/// (nodeSweepPlaneSize): rows along x of padded[0] entries, one per index of the plane's other
+/// direction.
+template <class F>
+CELERIS_INLINE void forPlane(const Layout& L, int o, int t, const Range3& r, F&& f) {
+  const int q  = o == 2 ? 1 : 2;  // the plane's row direction
+  const int lo = r.lo[0], hi = r.hi[0];
+  const long px = L.padded[0];
+  for (int row = r.lo[q]; row < r.hi[q]; ++row) {
+    const long base = kHalo + (t + kHalo) * L.stride[o] + (row + kHalo) * L.stride[q];
+    const long slot = kHalo + (row + kHalo) * px;
+#pragma omp simd
+    for (int i = lo; i < hi; ++i) f(base + i, slot + i);
+  }
+}
+
+}  // namespace
 
 void nodeAdvectKernel(const Layout& L, int d, const double* mass_flux, const double* post_mass,
                       double* const v[3], const NodeSweepScratch& sc, double* dke) noexcept {
@@ -1008,46 +1177,45 @@ void nodeAdvectKernel(const Layout& L, int d, const double* mass_flux, const dou
   const int a = (d + 1) % 3, b = (d + 2) % 3;
   const long sa = L.stride[a], sb = L.stride[b];
   const long sy = L.stride[1], sz = L.stride[2];
-  // 1. post-sweep nodal mass on owned nodes widened by one along d
-  {
-    Range3 r = L.nodes(0);
-    r.lo[d] -= 1;
-    r.hi[d] += 1;
-    double* __restrict m      = sc.mass;
-    const double* __restrict q = post_mass;
-    forRange(L, r, [&](long n) {
-      const double* x = q + n;
-      m[n] = 0.125 * ((x[0] + x[-1] + x[-sy] + x[-sy - 1]) +
+  // planes normal to o contain the sweep direction; bd is d's stride in a plane buffer
+  const int o   = d == 2 ? 1 : 2;
+  const long bd = d == 0 ? 1 : L.padded[0];
+  Range3 r_mass = L.nodes(0);  // post-sweep nodal mass: owned nodes widened by one along d
+  r_mass.lo[d] -= 1;
+  r_mass.hi[d] += 1;
+  Range3 r_face = L.nodes(0);  // dual faces below nodes 0..n_d+1
+  r_face.hi[d] += 1;
+  const Range3 r_node = L.nodes(0);
+  double* __restrict M        = sc.mass;
+  const double* __restrict Q  = post_mass;
+  const double* __restrict F  = mass_flux;
+  double* __restrict G        = sc.plane[0];
+  double* __restrict px       = sc.plane[1];
+  double* __restrict py       = sc.plane[2];
+  double* __restrict pz       = sc.plane[3];
+  double* __restrict K        = sc.plane[4];
+  double* __restrict vx       = v[0];
+  double* __restrict vy       = v[1];
+  double* __restrict vz       = v[2];
+  double* __restrict dk       = dke;
+  constexpr double tiny       = 1e-300;
+  for (int t = r_node.lo[o]; t < r_node.hi[o]; ++t) {
+    // 1. post-sweep nodal mass
+    forPlane(L, o, t, r_mass, [&](long n, long) {
+      const double* x = Q + n;
+      M[n] = 0.125 * ((x[0] + x[-1] + x[-sy] + x[-sy - 1]) +
                       (x[-sz] + x[-sz - 1] + x[-sz - sy] + x[-sz - sy - 1]));
     });
-  }
-  // 2. dual faces below nodes 0..n_d+1: the dual mass flux is the mean of the 4 cells' two faces
-  Range3 r = L.nodes(0);
-  r.hi[d] += 1;
-  {
-    double* __restrict G       = sc.dual;
-    const double* __restrict F = mass_flux;
-    forRange(L, r, [&](long n) {
+    // 2. the dual mass flux: the mean of the 4 cells' two faces
+    forPlane(L, o, t, r_face, [&](long n, long p) {
       const long c = n - sd;  // the cell whose centre the dual face passes through, (-a, -b) corner
-      G[n] = 0.125 * ((F[c] + F[c + sd]) + (F[c - sa] + F[c - sa + sd]) +
+      G[p] = 0.125 * ((F[c] + F[c + sd]) + (F[c - sa] + F[c - sa + sd]) +
                       (F[c - sb] + F[c - sb + sd]) + (F[c - sa - sb] + F[c - sa - sb + sd]));
     });
-  }
-  // 3. momentum and kinetic energy fluxes with limited upwind velocities (both donor
-  //    candidates, the sign of the dual mass flux picks one)
-  {
-    const double* __restrict G  = sc.dual;
-    const double* __restrict M  = sc.mass;
-    const double* __restrict vx = v[0];
-    const double* __restrict vy = v[1];
-    const double* __restrict vz = v[2];
-    double* __restrict px       = sc.mom[0];
-    double* __restrict py       = sc.mom[1];
-    double* __restrict pz       = sc.mom[2];
-    double* __restrict ke       = sc.ke;
-    constexpr double tiny       = 1e-300;
-    forRange(L, r, [&](long n) {
-      const double g   = G[n];
+    // 3. momentum and kinetic energy fluxes with limited upwind velocities (both donor
+    //    candidates, the sign of the dual mass flux picks one)
+    forPlane(L, o, t, r_face, [&](long n, long p) {
+      const double g   = G[p];
       const double ag  = std::fabs(g);
       const bool pos   = g > 0.0;
       const double nul = std::min(1.0, ag / std::max(M[n - sd], tiny));
@@ -1058,34 +1226,34 @@ void nodeAdvectKernel(const Layout& L, int d, const double* mass_flux, const dou
                              : faceValue(vy[n], vy[n + sd], vy[n - sd], nur);
       const double fz  = pos ? faceValue(vz[n - sd], vz[n - 2 * sd], vz[n], nul)
                              : faceValue(vz[n], vz[n + sd], vz[n - sd], nur);
-      px[n] = g * fx;
-      py[n] = g * fy;
-      pz[n] = g * fz;
-      ke[n] = 0.5 * g * (fx * fx + fy * fy + fz * fz);
+      px[p] = g * fx;
+      py[p] = g * fy;
+      pz[p] = g * fz;
+      K[p]  = 0.5 * g * (fx * fx + fy * fy + fz * fz);
     });
-  }
-  // 4. update owned nodes
-  {
-    const double* __restrict G = sc.dual;
-    const double* __restrict M = sc.mass;
-    const double* __restrict K = sc.ke;
-    double* __restrict vx      = v[0];
-    double* __restrict vy      = v[1];
-    double* __restrict vz      = v[2];
-    const double* __restrict px = sc.mom[0];
-    const double* __restrict py = sc.mom[1];
-    const double* __restrict pz = sc.mom[2];
-    double* __restrict dk       = dke;
-    forRange(L, L.nodes(0), [&](long n) {
+    // the fluxes through the first and last dual faces stay for the ledger
+    for (int side = 0; side < 2; ++side) {
+      Range3 r = r_face;
+      r.lo[d]  = side == 0 ? 0 : L.n[d] + 1;
+      r.hi[d]  = r.lo[d] + 1;
+      forPlane(L, o, t, r, [&](long n, long p) {
+        sc.mom[0][n] = px[p];
+        sc.mom[1][n] = py[p];
+        sc.mom[2][n] = pz[p];
+        sc.ke[n]     = K[p];
+      });
+    }
+    // 4. update the plane's owned nodes (in place: no flux of the plane needs them any more)
+    forPlane(L, o, t, r_node, [&](long n, long p) {
       const double mpost = M[n];
-      const double mpre  = mpost - (G[n] - G[n + sd]);
+      const double mpre  = mpost - (G[p] - G[p + bd]);
       const double ox = vx[n], oy = vy[n], oz = vz[n];
       const double r_inv = 1.0 / mpost;
       const double inv   = mpost > 0.0 ? r_inv : 0.0;
-      const double nx  = (mpre * ox + px[n] - px[n + sd]) * inv;
-      const double ny  = (mpre * oy + py[n] - py[n + sd]) * inv;
-      const double nz  = (mpre * oz + pz[n] - pz[n + sd]) * inv;
-      dk[n] += 0.5 * mpre * (ox * ox + oy * oy + oz * oz) + (K[n] - K[n + sd]) -
+      const double nx  = (mpre * ox + px[p] - px[p + bd]) * inv;
+      const double ny  = (mpre * oy + py[p] - py[p + bd]) * inv;
+      const double nz  = (mpre * oz + pz[p] - pz[p + bd]) * inv;
+      dk[n] += 0.5 * mpre * (ox * ox + oy * oy + oz * oz) + (K[p] - K[p + bd]) -
                0.5 * mpost * (nx * nx + ny * ny + nz * nz);
       vx[n] = nx;
       vy[n] = ny;

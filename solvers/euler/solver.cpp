@@ -169,6 +169,7 @@ Solver::Solver(const scene::Scene& scene, MPI_Comm comm) {
     scratch_extra_.resize(7);
     for (auto& a : scratch_extra_) alloc(a);
   }
+  for (auto& a : sweep_plane_) a.assign(nodeSweepPlaneSize(L_), 0.0);
   halo_ = Halo(cart_, L_, spec_.boundary, 16);
   initialState(scene);
   log::info("%s", mat_.describe().c_str());
@@ -518,8 +519,9 @@ void Solver::eosAndViscosity() {
   t0 = Clock::now();
   const double* v[3] = {f_.v[0].data(), f_.v[1].data(), f_.v[2].data()};
   if (visc_.tensor) {
-    tensorViscosityKernel(L_, L_.cells(1), g_, visc_, v, f_.rho.data(), f_.c.data(),
-                          f_.mass_flux.data(), f_.mu.data());
+    // the local time step comes with the viscosity (same loop), for stableDt()
+    dt_local_ = tensorViscosityDtKernel(L_, L_.cells(1), g_, visc_, active_, v, f_.rho.data(),
+                                        f_.c.data(), f_.mass_flux.data(), f_.mu.data());
   } else {
     double* du[3] = {f_.mass_flux.data(), f_.post_mass.data(), f_.vol_flux[0].data()};
     double* q[3]  = {f_.q[0].data(), f_.q[1].data(), f_.q[2].data()};
@@ -539,11 +541,15 @@ double Solver::stableDt() {
     eosAndViscosity();
     raiseIfBad();
   }
-  const auto t0       = Clock::now();
-  const double* v[3]  = {f_.v[0].data(), f_.v[1].data(), f_.v[2].data()};
-  const CellState cs  = cellState();
-  limiter_ = dtKernel(L_, L_.cells(0), g_, active_, v, f_.rho.data(), f_.c.data(), cs.q, cs.mu,
-                      1.0, f_.p_half.data());
+  const auto t0 = Clock::now();
+  if (visc_.tensor) {
+    limiter_ = dt_local_;  // computed with the viscosity of the current state
+  } else {
+    const double* v[3] = {f_.v[0].data(), f_.v[1].data(), f_.v[2].data()};
+    const CellState cs = cellState();
+    limiter_ = dtKernel(L_, L_.cells(0), g_, active_, v, f_.rho.data(), f_.c.data(), cs.q,
+                        nullptr, 1.0, f_.p_half.data());
+  }
   struct {
     double dt;
     int rank;
@@ -769,7 +775,7 @@ void Solver::ledgerCellFaces(int d) {
         for (int i = r.lo[0]; i < r.hi[0]; ++i) {
           const long face = L_.idx(i, j, k) + (side == 0 ? 0 : s);
           ledger_.mass += sign * f_.mass_flux[face];
-          ledger_.energy += sign * f_.post_mass[face];  // energy flux scratch
+          ledger_.energy += sign * f_.p_half[face];  // energy flux scratch
         }
       }
     }
@@ -890,7 +896,7 @@ void Solver::remap(double dt) {
   ac.e   = f_.e.data();
   SweepFluxes fl{};
   fl.mass   = f_.mass_flux.data();
-  fl.energy = f_.post_mass.data();
+  fl.energy = f_.p_half.data();  // the predicted pressure is scratch after the Lagrange step
   if (strength_) {
     for (int i = 0; i < 6; ++i) ac.extra[i] = f_.s[i].data();
     ac.extra[6] = f_.eps_p.data();
@@ -903,9 +909,9 @@ void Solver::remap(double dt) {
   }
   NodeSweepScratch sc{};
   sc.mass = f_.mass.data();
-  sc.dual = f_.p_half.data();
   for (int i = 0; i < 3; ++i) sc.mom[i] = f_.u[i].data();  // u is free once the fluxes exist
   sc.ke = f_.c.data();
+  for (int i = 0; i < 5; ++i) sc.plane[i] = sweep_plane_[i].data();
   for (int step = 0; step < 3; ++step) {
     const int d = order[steps_ % 2][step];
     // an inactive direction has no volume flux (its nodes' normal velocity is 0): no sweep
@@ -915,7 +921,8 @@ void Solver::remap(double dt) {
     preVolumeKernel(L_, g_, sd, cvf, pre_vol);
     faceFluxKernel(L_, sd, cvf, pre_vol, ac, fl);
     ledgerCellFaces(d);
-    check(cellAdvectKernel(L_, sd, cvf, pre_vol, fl, ac), kRemap, "advection");
+    check(cellAdvectKernel(L_, sd, cvf, pre_vol, fl, ac, f_.post_mass.data()), kRemap,
+          "advection");
     auto th = Clock::now();
     if (strength_ && void_) {
       halo_.exchange({HaloField::cell(f_.rho.data()), HaloField::cell(f_.e.data()),

@@ -198,6 +198,7 @@ private:
   Fields f_;
   Array scratch_e_flux_;               ///< energy fluxes of a sweep
   std::vector<Array> scratch_extra_;   ///< fluxes of advected extras (strength, void)
+  Array sweep_plane_[5];               ///< plane buffers of the momentum remap (nodeAdvectKernel)
   bool strength_ = false, void_ = false;
   bool active_[3] = {true, true, true};
   ViscosityCoeffs visc_;
@@ -208,6 +209,7 @@ private:
   bool exclude_art_ = false;  ///< excludeArtificialStress()
   Array p_scaled_;            ///< (1 - artificial fraction) p_half, for the nodal forces
   Array visc_scaled_[3];      ///< the same of mu (tensor) or q[3] (directional)
+  DtResult dt_local_;  ///< this rank's time step of the state of the last eosAndViscosity()
   DtResult limiter_;
   int limiter_rank_ = 0;
   std::array<int, 3> limiter_cell_{};
