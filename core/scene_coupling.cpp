@@ -25,8 +25,7 @@ SpecPtr couplingSpec() {
           "the background's own stress in the artificial domain: cancelled by the coupling "
           "force as DESIGN §3 writes it (cancel), or, in the covered cells whose 6 face "
           "neighbours are covered too, left out of the background's nodal forces, the coupler "
-          "adding only the body's stress there (exclude: light bodies with added mass, "
-          "docs/stability.md)"),
+          "adding only the body's stress there (exclude: experimental, docs/stability.md)"),
       opt("interface_velocity", oneOf({"relax", "pin"}), "relax",
           "background velocity at the body's surface: relaxed towards the body's by the direct "
           "forcing of every covered cell, a fixed fraction per step (relax; first order in time "

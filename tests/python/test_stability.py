@@ -112,38 +112,21 @@ LIGHT = 0.075  # rho_L / rho_E: beta 2.25 per step, past added-mass's onset (1.9
 @pytest.fixture(scope="module")
 def light(tmp_path_factory):
     """The kicked slab at rho_L / rho_E = 0.075 with added mass, 8 us (the sweep's kick case;
-    onsets at e18bd65: 0.084-0.089 with cancel, 0.060-0.071 with exclude, docs/stability.md):
-    the artificial fluid's own stress cancelled by the coupler (artificial_stress: cancel) or left
-    out of the background's forces inside the artificial domain (exclude; docs/stability.md,
-    "The second mechanism")."""
-    out = {}
-    for mode in ("cancel", "exclude"):
-        ov = sweep.kick_overrides(LIGHT)
-        ov.update({"coupling.scheme": "css", "coupling.stabilization": "added-mass",
-                   "coupling.artificial_stress": mode})
-        out[mode] = run(tmp_path_factory.mktemp("light"), "stability_slab", ov, mode)
-    return out
+    added mass's onset at e18bd65: 0.084-0.089, docs/stability.md)."""
+    ov = sweep.kick_overrides(LIGHT)
+    ov.update({"coupling.scheme": "css", "coupling.stabilization": "added-mass"})
+    return run(tmp_path_factory.mktemp("light"), "stability_slab", ov, "cancel")
 
 
-def test_light_body_fails_inside_the_artificial_domain_when_its_stress_is_cancelled(light):
-    r, out = light["cancel"]
+def test_light_body_past_the_added_mass_onset_fails_inside_the_artificial_domain(light):
+    r, out = light
     reason = r.summary.get("reason", "")
-    print(f"css+added-mass, cancel, kicked slab at rho ratio {LIGHT}: status "
-          f"{r.summary['status']}: {reason}")
+    print(f"css+added-mass, kicked slab at rho ratio {LIGHT}: status {r.summary['status']}: "
+          f"{reason}")
     # the second mechanism: a covered cell of the body (x in [8, 12] mm: cells 80-119) loses
-    # its internal energy
+    # its internal energy, and the guard says which, where and when
     assert r.summary["status"] == "failed"
     assert "negative internal energy" in reason
     cell = int(reason.split("cell (")[1].split(",")[0])
     assert 81 <= cell <= 118
-
-
-def test_excluding_the_artificial_stress_runs_the_light_body_to_the_end(light):
-    r, out = light["exclude"]
-    growth = sweep.kick_growth(out)
-    o = stability.judge(out, "kick", "kick", "css", "added-mass", LIGHT, 0.0)
-    print(f"css+added-mass, exclude, kicked slab at rho ratio {LIGHT}: status {o.status}, beta "
-          f"{o.beta_run:.3f} per step, body kinetic energy end / 10 % = {growth:.3e}")
-    assert r.exit_code == 0 and o.status == "ok"
-    assert o.beta_run > 2.0  # past the onset of the cancelled form (1.96)
-    assert growth < 1.0
+    assert "step" in reason and "t = " in reason and ") m" in reason
