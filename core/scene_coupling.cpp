@@ -40,6 +40,10 @@ SpecPtr couplingSpec() {
           "the boundary inflow) has gained more than this fraction of its largest mechanical "
           "energy so far, checked at output times: energy created by an unstable exchange (0: "
           "off; docs/stability.md)"),
+      opt("threads", integer(0, 64), "0",
+          "threads of the coupler's compute (sampling, deposit, traction, force), which runs "
+          "while the solvers wait; 0: min(2, hardware threads). Results do not depend on it "
+          "(docs/coupling.md, Performance)"),
   });
   return spec;
 }
@@ -61,6 +65,7 @@ CouplingSpec couplingFrom(const YAML::Node& n) {
   c.stabilization      = n["stabilization"].as<std::string>();
   c.added_mass_factor  = n["added_mass_factor"].as<double>();
   c.guard_energy_growth = n["guard_energy_growth"].as<double>();
+  c.threads            = n["threads"].as<int>();
   return c;
 }
 

@@ -3,7 +3,11 @@
 // velocity correction and the nodal mass change towards the body's density.
 #include "coupler/method.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.hpp"
+#include "coupler/workers.hpp"
 
 namespace celeris::coupler {
 
@@ -12,7 +16,8 @@ namespace {
 class Mifem final : public Method {
 public:
   explicit Mifem(const scene::Scene& s)
-      : k_(s.coupling->samples), cells_(s.coupling->quadrature == "cell") {}
+      : k_(s.coupling->samples), cells_(s.coupling->quadrature == "cell"),
+        workers_(s.coupling->threads) {}
   std::string name() const override { return "mifem"; }
   // stencil of the stress interpolation (1) + nearest-real search (4) + one cell of motion
   int margin() const override { return 6; }
@@ -22,8 +27,29 @@ public:
     deposit(bg, body, stats);
     WindowView w = bg.view();
     node_force.resize(3 * body.nodes());  // traction() zeroes it
-    traction(bg.geom, w, body.nodes(), body.x.data(), body.faces.size() / 4, body.faces.data(),
-             body.wetted.data(), node_force.data(), &stats.power_background, stats.counts);
+    const size_t nf = body.faces.size() / 4;
+    const int nt = workers_.size();
+    if (nt == 1) {
+      traction(bg.geom, w, body.nodes(), body.x.data(), nf, body.faces.data(),
+               body.wetted.data(), node_force.data(), &stats.power_background, stats.counts);
+      return;
+    }
+    // faces in nt equal parts, each thread with its own memo of substituted stresses; the
+    // nodal sums in the order of the faces, as traction() does
+    face_force_.resize(16 * nf);
+    KernelCounts counts[kMaxThreads];
+    workers_.run([&](int t) {
+      size_t f0, f1;
+      splitRange(nf, t, nt, f0, f1);
+      WindowView wt = w;
+      if (t > 0) wt.real_stress = memo_stress_[t].data(), wt.real_state = memo_state_[t].data();
+      tractionFaces(bg.geom, wt, body.x.data(), f0, f1, body.faces.data(), body.wetted.data(),
+                    face_force_.data(), counts[t]);
+    });
+    for (int t = 0; t < nt; ++t) merge(stats.counts, counts[t]);
+    tractionScatter(bg.geom, w, body.nodes(), body.x.data(), nf, body.faces.data(),
+                    body.wetted.data(), face_force_.data(), node_force.data(),
+                    &stats.power_background);
   }
 
   void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
@@ -31,7 +57,7 @@ public:
     deposit(bg, body, stats);
     WindowView w = bg.view();
     if (cells_) {
-      couplingForceCells(bg.geom, w, dt, v_shift);
+      forceCells(bg, w, dt, v_shift);
       return;
     }
     const double* v = v_.data();
@@ -54,10 +80,7 @@ private:
         rho_.resize(cap), sig_.resize(6 * cap), elem_.resize(cap), ext_.resize(3 * cap);
       }
       KernelCounts c;
-      n_ = sampleBody(body.elems(), body.hex8.data(), body.alive.data(), body.x.data(),
-                      body.v.data(), body.a.data(), body.stress.data(), body.density.data(), k_,
-                      0.0, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(), sig_.data(),
-                      elem_.data(), c, ext_.data());
+      n_ = sample(body, c);
       sample_counts_ = c;
       double vol = 0;
       for (size_t q = 0; q < n_; ++q) vol += w_[q];
@@ -69,12 +92,17 @@ private:
       WindowView w = bg.view();
       KernelCounts c;
       if (cells_) {
-        depositBody(bg.geom, w, n_, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
-                    sig_.data(), ext_.data(), c);
+        depositCells(bg, w, c);
       } else {
         indicator(bg.geom, w, n_, x_.data(), w_.data(), c, ext_.data());
       }
       deposit_counts_ = c;
+      // the other threads' memos of substituted stresses (tractionFaces()) start afresh with
+      // the window's (zeroed by the deposit)
+      for (int t = 1; t < workers_.size(); ++t) {
+        memo_stress_[t].resize(6 * static_cast<size_t>(w.cells()));
+        memo_state_[t].assign(static_cast<size_t>(w.cells()), 0);
+      }
       double v = 0;
       for (double a : bg.art_volume) v += a;
       art_volume_       = v;
@@ -89,8 +117,132 @@ private:
     stats.counts.outside_window += deposit_counts_.outside_window;
   }
 
+  /// Sample the body, the elements in nt equal parts (sampleBodyRange()).
+  size_t sample(const Body& body, KernelCounts& c) {
+    const int nt = workers_.size();
+    const size_t ne = body.elems();
+    if (nt == 1) {
+      return sampleBody(ne, body.hex8.data(), body.alive.data(), body.x.data(), body.v.data(),
+                        body.a.data(), body.stress.data(), body.density.data(), k_, 0.0,
+                        x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(), sig_.data(),
+                        elem_.data(), c, ext_.data());
+    }
+    const size_t k3 = static_cast<size_t>(k_ * k_ * k_);
+    size_t e_lo[kMaxThreads + 1], q_lo[kMaxThreads];
+    size_t alive = 0;
+    for (int t = 0; t < nt; ++t) {
+      size_t e1;
+      splitRange(ne, t, nt, e_lo[t], e1);
+      e_lo[t + 1] = e1;
+      q_lo[t]     = k3 * alive;
+      for (size_t e = e_lo[t]; e < e1; ++e) alive += body.alive[e] ? 1 : 0;
+    }
+    KernelCounts counts[kMaxThreads];
+    size_t written[kMaxThreads] = {};
+    workers_.run([&](int t) {
+      written[t] = sampleBodyRange(e_lo[t], e_lo[t + 1], q_lo[t], body.hex8.data(),
+                                   body.alive.data(), body.x.data(), body.v.data(),
+                                   body.a.data(), body.stress.data(), body.density.data(), k_,
+                                   0.0, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
+                                   sig_.data(), elem_.data(), counts[t], ext_.data());
+    });
+    size_t n = 0;
+    for (int t = 0; t < nt; ++t) n += written[t], merge(c, counts[t]);
+    return n;
+  }
+
+  /// depositBody() on nt slabs of the window along its longest direction, cut so that each
+  /// holds about as many sample centres (every slab visits every sample: the same sums).
+  void depositCells(Background& bg, WindowView& w, KernelCounts& c) {
+    const int nt = workers_.size();
+    int axis = 0;
+    for (int d = 1; d < 3; ++d) axis = w.nc[d] > w.nc[axis] ? d : axis;
+    if (nt == 1 || w.nc[axis] < 2 * nt) {
+      depositBody(bg.geom, w, n_, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
+                  sig_.data(), ext_.data(), c);
+    } else {
+      // sample centres per cell along the axis, then cuts at equal shares
+      hist_.assign(w.nc[axis], 0);
+      const double lower = bg.geom.lower[axis], h = bg.geom.h[axis];
+      const double top = static_cast<double>(w.nc[axis] - 1);
+      for (size_t q = 0; q < n_; ++q) {
+        const double s = std::floor((x_[3 * q + axis] - lower) / h) - static_cast<double>(w.lo[axis]);
+        ++hist_[static_cast<long>(std::clamp(s, 0.0, top))];
+      }
+      DepositSlab slab[kMaxThreads];
+      long cut = 0, acc = 0;
+      for (int t = 0; t < nt; ++t) {
+        slab[t].axis = axis;
+        slab[t].lo   = w.lo[axis] + cut;
+        if (t == nt - 1) {
+          cut = w.nc[axis];
+        } else {
+          const long want = static_cast<long>(n_ * static_cast<size_t>(t + 1) / nt);
+          while (cut < w.nc[axis] - (nt - 1 - t) && acc + hist_[cut] <= want) acc += hist_[cut++];
+          cut = std::max(cut, slab[t].lo - w.lo[axis] + 1);
+        }
+        slab[t].hi = w.lo[axis] + cut;
+      }
+      KernelCounts counts[kMaxThreads];
+      workers_.run([&](int t) {
+        size_t q0, q1;
+        splitRange(n_, t, nt, q0, q1);
+        depositBodySlab(bg.geom, w, n_, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
+                        sig_.data(), ext_.data(), &slab[t], q0, q1, counts[t]);
+      });
+      for (int t = 0; t < nt; ++t) merge(c, counts[t]);
+    }
+  }
+
+  /// couplingForceCells() on nt ranges of the window's z layers holding about as many covered
+  /// cells each; the contributions across each cut are added afterwards in the serial order.
+  void forceCells(Background& bg, WindowView& w, double dt, double v_shift) {
+    const int nt = std::min<int>(workers_.size(), static_cast<int>(w.nc[2]));
+    if (nt <= 1) {
+      couplingForceCells(bg.geom, w, dt, v_shift);
+      return;
+    }
+    const long layer = w.nc[0] * w.nc[1];
+    hist_.assign(w.nc[2], 0);
+    long covered = 0;
+    for (long k = 0; k < w.nc[2]; ++k) {
+      for (long c = k * layer; c < (k + 1) * layer; ++c) hist_[k] += bg.art_volume[c] != 0;
+      covered += hist_[k];
+    }
+    long k_lo[kMaxThreads + 1];
+    k_lo[0] = 0;
+    long acc = 0, k = 0;
+    for (int t = 0; t + 1 < nt; ++t) {
+      const long want = covered * (t + 1) / nt;
+      while (k < w.nc[2] - (nt - 1 - t) && (k <= k_lo[t] || acc + hist_[k] <= want)) acc += hist_[k++];
+      k_lo[t + 1] = k;
+    }
+    k_lo[nt] = w.nc[2];
+    bottom_.resize(static_cast<size_t>(nt) * 16 * layer);
+    workers_.run([&](int t) {
+      couplingForceCellsLayers(bg.geom, w, dt, v_shift, k_lo[t], k_lo[t + 1],
+                               bottom_.data() + 16 * layer * t);
+    });
+    for (int t = 1; t < nt; ++t) couplingForceCellsBottom(w, k_lo[t], bottom_.data() + 16 * layer * t);
+  }
+
+  /// Add a part's counts to the whole's, as one serial pass would have counted them.
+  static void merge(KernelCounts& into, const KernelCounts& part) {
+    into.outside_grid += part.outside_grid;
+    into.outside_window += part.outside_window;
+    into.bad_volume += part.bad_volume;
+    into.no_real_cell += part.no_real_cell;
+    if (into.first_bad < 0) into.first_bad = part.first_bad;
+  }
+
+  static constexpr int kMaxThreads = 64;
   int k_;
   bool cells_;
+  Workers workers_;
+  std::vector<double> face_force_, bottom_;
+  std::vector<double> memo_stress_[kMaxThreads];
+  std::vector<uint8_t> memo_state_[kMaxThreads];
+  std::vector<long> hist_;
   size_t n_ = 0;
   long sampled_ = -1, deposited_window_ = -1, deposited_sample_ = -1;
   double volume_ = 0, art_volume_ = 0;

@@ -1,5 +1,6 @@
 #include "coupler/mifem_kernels.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -111,10 +112,10 @@ inline void trilinearLattice(const double (*F)[3], const double* p, double (*out
 
 /// sampleBody() for a compile-time k (the loops unroll; no per-element setup).
 template <int K>
-size_t sampleBodyK(size_t n_elem, const int64_t* hex8, const uint8_t* alive, const double* x,
-                   const double* v, const double* a, const double* elem_stress,
-                   const double* elem_density, double v_shift, double* sx, double* sw,
-                   double* sv, double* sa, double* srho, double* ssig, int64_t* selem,
+size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* hex8,
+                   const uint8_t* alive, const double* x, const double* v, const double* a,
+                   const double* elem_stress, const double* elem_density, double v_shift,
+                   double* sx, double* sw, double* sv, double* sa, double* srho, double* ssig, int64_t* selem,
                    KernelCounts& counts, double* sext) noexcept {
   constexpr int M = K + 1;
   // The trilinear map restricted to a sub-cube is again trilinear: each sub-cell is the hex8
@@ -127,8 +128,8 @@ size_t sampleBodyK(size_t n_elem, const int64_t* hex8, const uint8_t* alive, con
   for (int p = 0; p < M; ++p) node_t[p] = static_cast<double>(p) / K;
   for (int p = 0; p < K; ++p) centre_t[p] = (p + 0.5) / K;
   double LX[M * M * M][3], CV[K * K * K][3], CA[K * K * K][3];
-  size_t q = 0;
-  for (size_t e = 0; e < n_elem; ++e) {
+  size_t q = q_begin;
+  for (size_t e = e_begin; e < e_end; ++e) {
     if (alive && !alive[e]) continue;
     double X[8][3], V[8][3], A[8][3];
     for (int n = 0; n < 8; ++n) {
@@ -190,7 +191,7 @@ size_t sampleBodyK(size_t n_elem, const int64_t* hex8, const uint8_t* alive, con
       }
     }
   }
-  return q;
+  return q - q_begin;
 }
 }  // namespace
 
@@ -199,10 +200,21 @@ size_t sampleBody(size_t n_elem, const int64_t* hex8, const uint8_t* alive, cons
                   const double* elem_density, int k, double v_shift, double* sx, double* sw,
                   double* sv, double* sa, double* srho, double* ssig, int64_t* selem,
                   KernelCounts& counts, double* sext) noexcept {
+  return sampleBodyRange(0, n_elem, 0, hex8, alive, x, v, a, elem_stress, elem_density, k,
+                         v_shift, sx, sw, sv, sa, srho, ssig, selem, counts, sext);
+}
+
+size_t sampleBodyRange(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* hex8,
+                       const uint8_t* alive, const double* x, const double* v, const double* a,
+                       const double* elem_stress, const double* elem_density, int k,
+                       double v_shift, double* sx, double* sw, double* sv, double* sa,
+                       double* srho, double* ssig, int64_t* selem, KernelCounts& counts,
+                       double* sext) noexcept {
 #define CELERIS_SAMPLE_K(K)                                                                    \
   case K:                                                                                      \
-    return sampleBodyK<K>(n_elem, hex8, alive, x, v, a, elem_stress, elem_density, v_shift,   \
-                          sx, sw, sv, sa, srho, ssig, selem, counts, sext)
+    return sampleBodyK<K>(e_begin, e_end, q_begin, hex8, alive, x, v, a, elem_stress,         \
+                          elem_density, v_shift, sx, sw, sv, sa, srho, ssig, selem, counts,    \
+                          sext)
   switch (k < 1 ? 1 : (k > 8 ? 8 : k)) {
     CELERIS_SAMPLE_K(1);
     CELERIS_SAMPLE_K(2);
@@ -250,15 +262,25 @@ inline long overlap1(const GridGeom& g, int d, double x, double e, long& first, 
 
 /// Deposit a sample over the cells its box overlaps: add(local cell, fraction) for every cell
 /// with a non-zero overlap. Returns false when part of the box fell outside the window (or past
-/// kMaxSpan cells): that part is lost and the caller counts it.
+/// kMaxSpan cells): that part is lost and the caller counts it. With `slab`, only the cells of
+/// the slab get add() calls (whether the sample lost a part is still judged over all its cells);
+/// each cell gets the same fraction, computed the same way, as without it.
 template <typename Add>
-[[gnu::always_inline]] inline bool depositSample(const GridGeom& g, const WindowView& w, const double* x,
-                          const double* ext, Add&& add) {
+[[gnu::always_inline]] inline bool depositSample(const GridGeom& g, const WindowView& w,
+                                                 const double* x, const double* ext,
+                                                 const DepositSlab* slab, Add&& add) {
   double f[3][kMaxSpan];
   long first[3], count[3];
   bool lost = false;
   for (int d = 0; d < 3; ++d) count[d] = overlap1(g, d, x[d], ext[d], first[d], f[d], lost);
   if (count[0] == 0 || count[1] == 0 || count[2] == 0) return !lost;
+  // the part of the box's cells this call adds to: [b, e) per direction (local to the box)
+  long b[3] = {0, 0, 0}, e[3] = {count[0], count[1], count[2]};
+  if (slab) {
+    const int a = slab->axis;
+    b[a] = std::max(0L, slab->lo - first[a]);
+    e[a] = std::min(count[a], slab->hi - first[a]);
+  }
   // the window must hold the whole stencil (else the cells outside it are skipped and counted)
   bool inside = true;
   for (int d = 0; d < 3; ++d) {
@@ -275,26 +297,57 @@ template <typename Add>
             lost = true;
             continue;
           }
-          add(c, fr);
+          if (i >= b[0] && i < e[0] && j >= b[1] && j < e[1] && k >= b[2] && k < e[2]) add(c, fr);
         }
     return !lost;
   }
   const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
   const long c0 = (first[0] - w.lo[0]) + sy * (first[1] - w.lo[1]) + sz * (first[2] - w.lo[2]);
-  for (long k = 0; k < count[2]; ++k) {
+  for (long k = b[2]; k < e[2]; ++k) {
     const double fk = f[2][k];
     if (fk == 0) continue;
-    for (long j = 0; j < count[1]; ++j) {
+    for (long j = b[1]; j < e[1]; ++j) {
       const double fj = fk * f[1][j];
       if (fj == 0) continue;
       const long row = c0 + sy * j + sz * k;
-      for (long i = 0; i < count[0]; ++i) {
+      for (long i = b[0]; i < e[0]; ++i) {
         const double fr = fj * f[0][i];
         if (fr != 0) add(row + i, fr);
       }
     }
   }
   return !lost;
+}
+
+/// Could the box of a sample (centre x, extent e along the slab's axis) reach the slab? The
+/// cell range of overlap1() before its kMaxSpan cut, so never false for a box that does.
+inline bool mayReach(const GridGeom& g, const DepositSlab& slab, const double* x,
+                     const double* ext) {
+  const int d = slab.axis;
+  const double h = g.h[d];
+  double e = ext[d];
+  if (!(e > 0)) e = 1e-12 * h;
+  const double a = (x[d] - 0.5 * e - g.lower[d]) / h, b = (x[d] + 0.5 * e - g.lower[d]) / h;
+  long i0 = static_cast<long>(std::floor(a)), i1 = static_cast<long>(std::floor(b));
+  if (i0 < 0) i0 = 0;
+  if (i1 > g.n[d] - 1) i1 = g.n[d] - 1;
+  return i1 >= slab.lo && i0 < slab.hi;
+}
+
+/// f(local cell) for every cell of the window in the slab (all of them without one).
+template <typename F>
+inline void forSlabCells(const WindowView& w, const DepositSlab* slab, F&& f) {
+  long lo[3] = {0, 0, 0}, hi[3] = {w.nc[0], w.nc[1], w.nc[2]};
+  if (slab) {
+    const int a = slab->axis;
+    lo[a] = std::clamp(slab->lo - w.lo[a], 0L, w.nc[a]);
+    hi[a] = std::clamp(slab->hi - w.lo[a], lo[a], w.nc[a]);
+  }
+  for (long k = lo[2]; k < hi[2]; ++k)
+    for (long j = lo[1]; j < hi[1]; ++j) {
+      const long row = w.nc[0] * (j + w.nc[1] * k);
+      for (long i = lo[0]; i < hi[0]; ++i) f(row + i);
+    }
 }
 }  // namespace
 
@@ -323,7 +376,7 @@ void indicator(const GridGeom& g, WindowView& w, size_t ns, const double* sx, co
       }
     } else {
       const double wq = sw[q];
-      ok = depositSample(g, w, sx + 3 * q, sext + 3 * q,
+      ok = depositSample(g, w, sx + 3 * q, sext + 3 * q, nullptr,
                          [&](long c, double f) { w.art_volume[c] += f * wq; });
     }
     if (!ok) {
@@ -341,15 +394,26 @@ void indicator(const GridGeom& g, WindowView& w, size_t ns, const double* sx, co
 void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, const double* sw,
                  const double* sv, const double* sa, const double* srho, const double* ssig,
                  const double* sext, KernelCounts& counts) noexcept {
-  const long nc = w.cells();
-  for (long c = 0; c < nc; ++c) w.real_state[c] = 0;
-  for (long i = 0; i < kDepLanes * nc; ++i) w.deposit[i] = 0;
+  depositBodySlab(g, w, ns, sx, sw, sv, sa, srho, ssig, sext, nullptr, 0, ns, counts);
+}
+
+void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
+                     const double* sw, const double* sv, const double* sa, const double* srho,
+                     const double* ssig, const double* sext, const DepositSlab* slab,
+                     size_t count_begin, size_t count_end, KernelCounts& counts) noexcept {
+  forSlabCells(w, slab, [&](long c) {
+    w.real_state[c] = 0;
+    for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
+  });
   for (size_t q = 0; q < ns; ++q) {
+    const bool counted = q >= count_begin && q < count_end;
     if (!insideGrid(g, sx + 3 * q)) {
+      if (!counted) continue;
       ++counts.outside_grid;
       if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
       continue;
     }
+    if (slab && !counted && !mayReach(g, *slab, sx + 3 * q, sext + 3 * q)) continue;
     // the sample's contributions in the lanes of DepositLane, formed once: mass, momentum,
     // inertial force (rho a), stress integral and volume; each overlapped cell gets f times them
     // (four vector multiply-adds)
@@ -366,29 +430,38 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
       double* d = dep + kDepLanes * c;
       for (int i = 0; i < 4; ++i) store4(d + 4 * i, load4(d + 4 * i) + f * lanes[i]);
     };
-    const bool ok = depositSample(g, w, sx + 3 * q, sext + 3 * q, add);
-    if (!ok) {
+    const bool ok = depositSample(g, w, sx + 3 * q, sext + 3 * q, slab, add);
+    if (!ok && counted) {
       ++counts.outside_window;
       if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
     }
   }
   const double cell_volume = g.h[0] * g.h[1] * g.h[2];
-  for (long c = 0; c < nc; ++c) {
+  forSlabCells(w, slab, [&](long c) {
     w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
     const double f  = w.art_volume[c] / cell_volume;
     w.fraction[c]   = f > 1 ? 1 : f;
-  }
+  });
 }
 
 void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift) noexcept {
-  const long nn = w.nodes();
-  for (long i = 0; i < 3 * nn; ++i) w.node_force[i] = 0;
-  for (long i = 0; i < nn; ++i) w.node_dmass[i] = 0;
+  couplingForceCellsLayers(g, w, dt, v_shift, 0, w.nc[2], nullptr);
+}
+
+void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, double v_shift,
+                              long k_begin, long k_end, double* bottom) noexcept {
+  const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
+  // this call's node layers: [k_begin, k_end] for the first layers, else (k_begin, k_end]
+  // (node layer k_begin belongs to the call below, which ran the cells under it)
+  for (long i = (k_begin == 0 ? 0 : k_begin + 1) * sz; i < (k_end + 1) * sz; ++i) {
+    w.node_force[3 * i] = w.node_force[3 * i + 1] = w.node_force[3 * i + 2] = 0;
+    w.node_dmass[i] = 0;
+  }
   const double inv_dt = 1.0 / dt;
   // one-point rule at the centre of a box cell: N_i = 1/8, grad N_i = (+-1/(4 hx), ...)
   const double gx = 0.25 / g.h[0], gy = 0.25 / g.h[1], gz = 0.25 / g.h[2];
-  const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
-  for (long k = 0; k < w.nc[2]; ++k) {
+  for (long k = k_begin; k < k_end; ++k) {
+    const bool buffered = bottom && k == k_begin && k_begin > 0;
     for (long j = 0; j < w.nc[1]; ++j) {
       for (long i = 0; i < w.nc[0]; ++i) {
         const long c = i + w.nc[0] * (j + w.nc[1] * k);
@@ -419,10 +492,33 @@ void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_sh
         for (int a = 0; a < 8; ++a) {
           const V4 f4 = in4 + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
                         (((a >> 2) & 1) ? colz : -colz);
+          if (buffered && a < 4) {
+            // node layer k_begin is the call below's: kept for couplingForceCellsBottom()
+            double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);
+            b[0] = f4[0], b[1] = f4[1], b[2] = f4[2], b[3] = dm;
+            continue;
+          }
           double* nf = w.node_force + 3 * nd[a];
           for (int kq = 0; kq < 3; ++kq) nf[kq] += f4[kq];
           w.node_dmass[nd[a]] += dm;
         }
+      }
+    }
+  }
+}
+
+void couplingForceCellsBottom(WindowView& w, long k, const double* bottom) noexcept {
+  const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
+  for (long j = 0; j < w.nc[1]; ++j) {
+    for (long i = 0; i < w.nc[0]; ++i) {
+      if (w.art_volume[i + w.nc[0] * (j + w.nc[1] * k)] == 0) continue;
+      const long n0 = i + sy * j + sz * k;
+      const long nd[4] = {n0, n0 + 1, n0 + sy, n0 + sy + 1};
+      for (int a = 0; a < 4; ++a) {
+        const double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);
+        double* nf = w.node_force + 3 * nd[a];
+        for (int kq = 0; kq < 3; ++kq) nf[kq] += b[kq];
+        w.node_dmass[nd[a]] += b[3];
       }
     }
   }
@@ -678,67 +774,67 @@ bool interpolateStress(const GridGeom& g, WindowView& w, const double* x, double
   return stressAt(g, CellUnits(g), w, x, sigma, counts);
 }
 
-void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x, size_t n_faces,
-              const int64_t* faces, const uint8_t* wetted, double* node_force,
-              double* power_background, KernelCounts& counts) noexcept {
-  for (size_t i = 0; i < 3 * n_nodes; ++i) node_force[i] = 0;
-  const CellUnits u(g);
-  // 2x2 Gauss rule on the bilinear quad (weights 1): the shape functions at each point,
-  // tabulated once
-  const double gq = 1.0 / std::sqrt(3.0);
-  constexpr double sb[4] = {-1, 1, 1, -1}, tb[4] = {-1, -1, 1, 1};
+namespace {
+/// The 2x2 Gauss rule on the bilinear quad (weights 1): the shape functions at each point.
+struct FaceGauss {
+  double gq = 1.0 / std::sqrt(3.0);
   double Nq[4][4];
-  for (int gp = 0; gp < 4; ++gp) {
-    const double s = (gp & 1) ? gq : -gq, t = (gp & 2) ? gq : -gq;
-    for (int b = 0; b < 4; ++b) Nq[gp][b] = 0.25 * (1 + s * sb[b]) * (1 + t * tb[b]);
-  }
-  StencilCache cache;
-  for (size_t f = 0; f < n_faces; ++f) {
-    if (wetted && !wetted[f]) continue;
-    double X[4][3];
-    V4 F[4] = {};  // the face's nodal forces (x y z, 0)
-    int64_t id[4];
-    for (int b = 0; b < 4; ++b) {
-      id[b] = faces[4 * f + b];
-      for (int d = 0; d < 3; ++d) X[b][d] = x[3 * id[b] + d];
-    }
-    // the bilinear face X(s, t) = c + s e_s + t e_t + s t e_st (corner b at (sb[b], tb[b]))
-    double c[3], es[3], et[3], est[3];
-    for (int d = 0; d < 3; ++d) {
-      c[d]   = 0.25 * (X[0][d] + X[1][d] + X[2][d] + X[3][d]);
-      es[d]  = 0.25 * (-X[0][d] + X[1][d] + X[2][d] - X[3][d]);
-      et[d]  = 0.25 * (-X[0][d] - X[1][d] + X[2][d] + X[3][d]);
-      est[d] = 0.25 * (X[0][d] - X[1][d] + X[2][d] - X[3][d]);
-    }
+  FaceGauss() {
+    constexpr double sb[4] = {-1, 1, 1, -1}, tb[4] = {-1, -1, 1, 1};
     for (int gp = 0; gp < 4; ++gp) {
       const double s = (gp & 1) ? gq : -gq, t = (gp & 2) ? gq : -gq;
-      double xs[3], xt[3], xg[3];  // dX/ds, dX/dt and X at the Gauss point
-      for (int d = 0; d < 3; ++d) {
-        xs[d] = es[d] + t * est[d];
-        xt[d] = et[d] + s * est[d];
-        xg[d] = c[d] + s * es[d] + t * (et[d] + s * est[d]);
-      }
-      const double nA[3] = {xs[1] * xt[2] - xs[2] * xt[1], xs[2] * xt[0] - xs[0] * xt[2],
-                            xs[0] * xt[1] - xs[1] * xt[0]};  // n dS (Gauss weight 1)
-      double sig[6];
-      if (!stressAtCached(g, u, w, xg, sig, counts, cache)) {
-        if (counts.first_bad < 0) counts.first_bad = static_cast<long>(f);
-        continue;
-      }
-      double tr[3];
-      for (int i = 0; i < 3; ++i) {
-        tr[i] = sig[kSym[i][0]] * nA[0] + sig[kSym[i][1]] * nA[1] + sig[kSym[i][2]] * nA[2];
-      }
-      const V4 t4 = {tr[0], tr[1], tr[2], 0.0};
-      for (int b = 0; b < 4; ++b) F[b] += Nq[gp][b] * t4;
-    }
-    // the face's 4 nodal forces, summed over its Gauss points first (one scatter per face)
-    for (int b = 0; b < 4; ++b) {
-      for (int d = 0; d < 3; ++d) node_force[3 * id[b] + d] += F[b][d];
+      for (int b = 0; b < 4; ++b) Nq[gp][b] = 0.25 * (1 + s * sb[b]) * (1 + t * tb[b]);
     }
   }
-  // background side of the interface power: sum_a f_a . v^E(x_a) = int t . (sum_a N_a v^E(x_a))
-  // (the background velocity interpolated at the loaded nodes, once per node)
+};
+
+/// The nodal forces F[b] (x y z, 0) of face f, summed over its Gauss points.
+inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, const double* x,
+                         const int64_t* faces, size_t f, const FaceGauss& q, StencilCache& cache,
+                         V4* F, KernelCounts& counts) {
+  const double gq = q.gq;
+  double X[4][3];
+  for (int b = 0; b < 4; ++b) {
+    F[b] = V4{0, 0, 0, 0};
+    const int64_t id = faces[4 * f + b];
+    for (int d = 0; d < 3; ++d) X[b][d] = x[3 * id + d];
+  }
+  // the bilinear face X(s, t) = c + s e_s + t e_t + s t e_st (corner b at (sb[b], tb[b]))
+  double c[3], es[3], et[3], est[3];
+  for (int d = 0; d < 3; ++d) {
+    c[d]   = 0.25 * (X[0][d] + X[1][d] + X[2][d] + X[3][d]);
+    es[d]  = 0.25 * (-X[0][d] + X[1][d] + X[2][d] - X[3][d]);
+    et[d]  = 0.25 * (-X[0][d] - X[1][d] + X[2][d] + X[3][d]);
+    est[d] = 0.25 * (X[0][d] - X[1][d] + X[2][d] - X[3][d]);
+  }
+  for (int gp = 0; gp < 4; ++gp) {
+    const double s = (gp & 1) ? gq : -gq, t = (gp & 2) ? gq : -gq;
+    double xs[3], xt[3], xg[3];  // dX/ds, dX/dt and X at the Gauss point
+    for (int d = 0; d < 3; ++d) {
+      xs[d] = es[d] + t * est[d];
+      xt[d] = et[d] + s * est[d];
+      xg[d] = c[d] + s * es[d] + t * (et[d] + s * est[d]);
+    }
+    const double nA[3] = {xs[1] * xt[2] - xs[2] * xt[1], xs[2] * xt[0] - xs[0] * xt[2],
+                          xs[0] * xt[1] - xs[1] * xt[0]};  // n dS (Gauss weight 1)
+    double sig[6];
+    if (!stressAtCached(g, u, w, xg, sig, counts, cache)) {
+      if (counts.first_bad < 0) counts.first_bad = static_cast<long>(f);
+      continue;
+    }
+    double tr[3];
+    for (int i = 0; i < 3; ++i) {
+      tr[i] = sig[kSym[i][0]] * nA[0] + sig[kSym[i][1]] * nA[1] + sig[kSym[i][2]] * nA[2];
+    }
+    const V4 t4 = {tr[0], tr[1], tr[2], 0.0};
+    for (int b = 0; b < 4; ++b) F[b] += q.Nq[gp][b] * t4;
+  }
+}
+
+/// Background side of the interface power: sum_a f_a . v^E(x_a) = int t . (sum_a N_a v^E(x_a))
+/// (the background velocity interpolated at the loaded nodes, once per node).
+inline double backgroundPower(const CellUnits& u, const WindowView& w, size_t n_nodes,
+                              const double* x, const double* node_force) {
   double power = 0;
   for (size_t i = 0; i < n_nodes; ++i) {
     const double* f = node_force + 3 * i;
@@ -746,7 +842,55 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
     double ve[3];
     if (velocityAt(u, w, x + 3 * i, ve)) power += f[0] * ve[0] + f[1] * ve[1] + f[2] * ve[2];
   }
-  *power_background = power;
+  return power;
+}
+}  // namespace
+
+void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x, size_t n_faces,
+              const int64_t* faces, const uint8_t* wetted, double* node_force,
+              double* power_background, KernelCounts& counts) noexcept {
+  for (size_t i = 0; i < 3 * n_nodes; ++i) node_force[i] = 0;
+  const CellUnits u(g);
+  const FaceGauss q;
+  StencilCache cache;
+  for (size_t f = 0; f < n_faces; ++f) {
+    if (wetted && !wetted[f]) continue;
+    V4 F[4];  // the face's nodal forces (x y z, 0)
+    faceTraction(g, u, w, x, faces, f, q, cache, F, counts);
+    // the face's 4 nodal forces, summed over its Gauss points first (one scatter per face)
+    for (int b = 0; b < 4; ++b) {
+      for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += F[b][d];
+    }
+  }
+  *power_background = backgroundPower(u, w, n_nodes, x, node_force);
+}
+
+void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_begin,
+                   size_t f_end, const int64_t* faces, const uint8_t* wetted,
+                   double* face_force, KernelCounts& counts) noexcept {
+  const CellUnits u(g);
+  const FaceGauss q;
+  StencilCache cache;
+  for (size_t f = f_begin; f < f_end; ++f) {
+    if (wetted && !wetted[f]) continue;
+    V4 F[4];
+    faceTraction(g, u, w, x, faces, f, q, cache, F, counts);
+    for (int b = 0; b < 4; ++b) store4(face_force + 16 * f + 4 * b, F[b]);
+  }
+}
+
+void tractionScatter(const GridGeom& g, const WindowView& w, size_t n_nodes, const double* x,
+                     size_t n_faces, const int64_t* faces, const uint8_t* wetted,
+                     const double* face_force, double* node_force,
+                     double* power_background) noexcept {
+  for (size_t i = 0; i < 3 * n_nodes; ++i) node_force[i] = 0;
+  for (size_t f = 0; f < n_faces; ++f) {
+    if (wetted && !wetted[f]) continue;
+    for (int b = 0; b < 4; ++b) {
+      for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += face_force[16 * f + 4 * b + d];
+    }
+  }
+  *power_background = backgroundPower(CellUnits(g), w, n_nodes, x, node_force);
 }
 
 void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx,

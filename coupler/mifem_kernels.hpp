@@ -95,6 +95,16 @@ size_t sampleBody(size_t n_elem, const int64_t* hex8, const uint8_t* alive, cons
                   double* sv, double* sa, double* srho, double* ssig, int64_t* selem,
                   KernelCounts& counts, double* sext = nullptr) noexcept;
 
+/// sampleBody() for the elements [e_begin, e_end), writing from sample q_begin on (= k^3 times
+/// the number of alive elements before e_begin): a part of the body for one thread, the same
+/// values as the whole. Returns the number of samples written.
+size_t sampleBodyRange(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* hex8,
+                       const uint8_t* alive, const double* x, const double* v, const double* a,
+                       const double* elem_stress, const double* elem_density, int k,
+                       double v_shift, double* sx, double* sw, double* sv, double* sa,
+                       double* srho, double* ssig, int64_t* selem, KernelCounts& counts,
+                       double* sext = nullptr) noexcept;
+
 /// The indicator: artificial volume per cell and fraction = min(1, volume / cell volume).
 /// Each sample deposits its weight over the cells its sub-cell box (centre sx, extent sext)
 /// overlaps, in proportion to the overlap (exact for axis-aligned sub-cells; a body that moves
@@ -111,6 +121,22 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
                  const double* sv, const double* sa, const double* srho, const double* ssig,
                  const double* sext, KernelCounts& counts) noexcept;
 
+/// A slab of the window for one thread of depositBodySlab(): global cells [lo, hi) along `axis`.
+struct DepositSlab {
+  int axis = 0;
+  long lo = 0, hi = 0;
+};
+
+/// depositBody() restricted to the cells of `slab` (null: the whole window): zeroes, deposits
+/// into and sets the fractions of those cells only; every sample is visited in order, so each
+/// cell gets the same sums as from depositBody(), whatever the slabs. The samples
+/// [count_begin, count_end) are the ones this call counts in `counts` (outside the grid or the
+/// window), so that slabs covering the window count each sample once.
+void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
+                     const double* sw, const double* sv, const double* sa, const double* srho,
+                     const double* ssig, const double* sext, const DepositSlab* slab,
+                     size_t count_begin, size_t count_end, KernelCounts& counts) noexcept;
+
 /// The coupling force and mass change with the background's own one-point quadrature per cell
 /// applied to the body's deposit (depositBody()): for each cell c with artificial volume V^A_c,
 ///   F_i  += N_i(x_c) [ (P_c - v^E(x_c) M_c) / dt - Q_c ] + grad N_i(x_c) . (V^A_c sigma_c - S_c)
@@ -120,6 +146,18 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
 /// integral of DESIGN §3 cell by cell, as the background integrates its own forces: in a covered
 /// cell the background's stress cancels exactly and M + dM is the body's lumped mass.
 void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0) noexcept;
+
+/// couplingForceCells() over the window's cell layers [k_begin, k_end) (z): zeroes and adds to
+/// node layers [k_begin, k_end] (k_begin = 0) or (k_begin, k_end], so that calls on adjacent
+/// layer ranges run concurrently. With k_begin > 0 the contributions of layer k_begin's cells to
+/// node layer k_begin (which the range below owns) go to `bottom` (nc[0] nc[1] cells x 4 nodes x
+/// 4: force, mass change) for couplingForceCellsBottom() once both are done: every node then
+/// gets the same sums in the same order as from couplingForceCells().
+void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, double v_shift,
+                              long k_begin, long k_end, double* bottom) noexcept;
+/// Add the contributions kept in `bottom` by couplingForceCellsLayers(k_begin = k) to node
+/// layer k, in the order of the cells.
+void couplingForceCellsBottom(WindowView& w, long k, const double* bottom) noexcept;
 
 /// Stress of cell `c` (local window index) for interpolation: its own when the cell is mostly
 /// real (fraction <= 0.5), else that of the nearest mostly-real cells (by centre distance,
@@ -143,6 +181,18 @@ bool interpolateStress(const GridGeom& g, WindowView& w, const double* x, double
 void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x, size_t n_faces,
               const int64_t* faces, const uint8_t* wetted, double* node_force,
               double* power_background, KernelCounts& counts) noexcept;
+
+/// traction() split for threads: tractionFaces() writes the nodal forces of the wetted faces
+/// [f_begin, f_end) into face_force (F x 4 nodes x 4: x y z, unused), each thread with its own
+/// w.real_stress / w.real_state scratch; tractionScatter() then sums them into node_force in the
+/// order of the faces and computes the power: the same values as traction().
+void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_begin,
+                   size_t f_end, const int64_t* faces, const uint8_t* wetted,
+                   double* face_force, KernelCounts& counts) noexcept;
+void tractionScatter(const GridGeom& g, const WindowView& w, size_t n_nodes, const double* x,
+                     size_t n_faces, const int64_t* faces, const uint8_t* wetted,
+                     const double* face_force, double* node_force,
+                     double* power_background) noexcept;
 
 /// Coupling force and nodal mass change on the background nodes (zeroed first):
 ///   F_i  = sum_q w_q [ N_i rho_q (abar_q - a_q) + grad N_i . (sigma^A(x_q) - sigma_q) ]

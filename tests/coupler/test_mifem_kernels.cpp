@@ -7,10 +7,12 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <vector>
 
 #include "coupler/mifem_kernels.hpp"
+#include "coupler/workers.hpp"
 
 using namespace celeris::coupler;
 
@@ -754,4 +756,181 @@ TEST(MifemKernels, CellQuadratureCancelsTheBackgroundStressInCoveredCells) {
   std::printf("covered cells: |(F - f_int(sigma^A)) + f_int(sigma^L)| = %.3e N (|f_int| up to "
               "%.3e N)\n", worst, scale);
   EXPECT_LT(worst, 1e-9 * scale);
+}
+
+// --- the threads' parts (coupling.threads, coupler/mifem.cpp) --------------------------------------
+
+TEST(Workers, RunCallsEveryPartOnceAndWaitsForAll) {
+  for (int n : {1, 2, 3}) {
+    Workers pool(n);
+    ASSERT_EQ(pool.size(), n);
+    std::vector<long> calls(n, 0);
+    std::vector<double> slow(n, 0.0);
+    for (int rep = 0; rep < 2000; ++rep) {
+      pool.run([&](int t) {
+        // some work, so that a run() that returned early would be seen in the counts
+        double s = 0;
+        for (int i = 0; i < 200 * (t + 1); ++i) s += std::sqrt(static_cast<double>(i + rep));
+        slow[t] += s;
+        ++calls[t];
+      });
+      for (int t = 0; t < n; ++t) ASSERT_EQ(calls[t], rep + 1) << "part " << t << " of " << n;
+    }
+  }
+  EXPECT_EQ(Workers::resolve(0), std::max(1, std::min(2, static_cast<int>(std::thread::hardware_concurrency()))));
+}
+
+namespace {
+bool sameBits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+/// A window [lo, hi) of cells of the grid with owned storage.
+struct SubWin {
+  WindowView w;
+  std::vector<double> stress, density, vel, av, frac, rs, force, dm, deposit;
+  std::vector<uint8_t> rstate;
+  SubWin(const long lo[3], const long hi[3]) {
+    for (int d = 0; d < 3; ++d) {
+      w.lo[d] = lo[d], w.hi[d] = hi[d], w.nc[d] = hi[d] - lo[d], w.nn[d] = w.nc[d] + 1;
+    }
+    const size_t nc = w.cells(), nn = w.nodes();
+    stress.assign(6 * nc, 0), density.assign(nc, 0), vel.assign(3 * nn, 0);
+    // garbage where the kernels must write before they read
+    deposit.assign(kDepLanes * nc, 7.0), av.assign(nc, 7.0), frac.assign(nc, 7.0);
+    rs.assign(6 * nc, 7.0), rstate.assign(nc, 1), force.assign(3 * nn, 7.0), dm.assign(nn, 7.0);
+    w.deposit = deposit.data();
+    w.cell_stress = stress.data(), w.cell_density = density.data(), w.node_velocity = vel.data();
+    w.art_volume = av.data(), w.fraction = frac.data(), w.real_stress = rs.data();
+    w.real_state = rstate.data(), w.node_force = force.data(), w.node_dmass = dm.data();
+  }
+};
+}  // namespace
+
+TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
+  // a warped body with dead elements, random state and background; the serial kernels against
+  // their parts run concurrently: sampling by element ranges, the deposit by slabs along each
+  // direction, the cell force by z layers, the traction by face ranges with separate memos. The
+  // second window cuts the body (samples and Gauss points outside it are counted, not used).
+  const GridGeom g = grid();
+  const double lo[3] = {-0.63, -0.47, -0.38}, hi[3] = {0.41, 0.33, 0.29};
+  const BoxMesh m(lo, hi, 9, 7, 6, 0.25, 3);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems()), rho(m.elems());
+  std::vector<uint8_t> alive(m.elems(), 1);
+  for (auto& x : v) x = 10 * u(rng);
+  for (auto& x : a) x = 1e4 * u(rng);
+  for (auto& x : es) x = 1e8 * u(rng);
+  for (auto& x : rho) x = 2700 + 300 * u(rng);
+  for (size_t e = 0; e < m.elems(); e += 7) alive[e] = 0;
+  const long wins[2][2][3] = {{{1, 0, 1}, {19, 16, 11}}, {{6, 2, 3}, {14, 16, 12}}};
+  Workers pool(3);
+  for (const auto& wb : wins) {
+    const size_t cap = 8 * m.elems();
+    // sampling
+    Samples s1, s3;
+    s1.resize(cap), s3.resize(cap);
+    KernelCounts c1, c3[3];
+    s1.n = sampleBody(m.elems(), m.hex.data(), alive.data(), m.x.data(), v.data(), a.data(),
+                      es.data(), rho.data(), 2, 0.0, s1.x.data(), s1.w.data(), s1.v.data(),
+                      s1.a.data(), s1.rho.data(), s1.sig.data(), s1.elem.data(), c1, s1.ext.data());
+    const size_t e_cut[4] = {0, 100, 101, m.elems()};
+    size_t q_at[3] = {0, 0, 0}, got[3] = {};
+    for (int t = 1; t < 3; ++t) {
+      q_at[t] = q_at[t - 1];
+      for (size_t e = e_cut[t - 1]; e < e_cut[t]; ++e) q_at[t] += 8 * alive[e];
+    }
+    pool.run([&](int t) {
+      got[t] = sampleBodyRange(e_cut[t], e_cut[t + 1], q_at[t], m.hex.data(), alive.data(),
+                               m.x.data(), v.data(), a.data(), es.data(), rho.data(), 2, 0.0,
+                               s3.x.data(), s3.w.data(), s3.v.data(), s3.a.data(), s3.rho.data(),
+                               s3.sig.data(), s3.elem.data(), c3[t], s3.ext.data());
+    });
+    s3.n = got[0] + got[1] + got[2];
+    ASSERT_EQ(s1.n, s3.n);
+    s1.resize(s1.n), s3.resize(s3.n);
+    EXPECT_TRUE(sameBits(s1.x, s3.x) && sameBits(s1.w, s3.w) && sameBits(s1.v, s3.v) &&
+                sameBits(s1.sig, s3.sig) && sameBits(s1.ext, s3.ext) && s1.elem == s3.elem);
+    // the deposit: serial, then three slabs along each direction
+    SubWin w1(wb[0], wb[1]);
+    for (auto& x : w1.stress) x = 1e8 * u(rng);
+    for (auto& x : w1.density) x = 1000 + 100 * u(rng);
+    for (auto& x : w1.vel) x = 10 * u(rng);
+    KernelCounts d1;
+    depositBody(g, w1.w, s1.n, s1.x.data(), s1.w.data(), s1.v.data(), s1.a.data(),
+                s1.rho.data(), s1.sig.data(), s1.ext.data(), d1);
+    std::printf("window %ld..%ld x %ld..%ld x %ld..%ld: %zu samples, %ld outside the window\n",
+                wb[0][0], wb[1][0], wb[0][1], wb[1][1], wb[0][2], wb[1][2], s1.n,
+                d1.outside_window);
+    for (int axis = 0; axis < 3; ++axis) {
+      SubWin w3(wb[0], wb[1]);
+      w3.stress = w1.stress, w3.density = w1.density, w3.vel = w1.vel;
+      const long n = w3.w.nc[axis];
+      DepositSlab slab[3];
+      const long cuts[4] = {wb[0][axis], wb[0][axis] + n / 3, wb[0][axis] + n / 3 + 1, wb[1][axis]};
+      KernelCounts d3[3];
+      pool.run([&](int t) {
+        slab[t].axis = axis, slab[t].lo = cuts[t], slab[t].hi = cuts[t + 1];
+        size_t q0, q1;
+        splitRange(s3.n, t, 3, q0, q1);
+        depositBodySlab(g, w3.w, s3.n, s3.x.data(), s3.w.data(), s3.v.data(), s3.a.data(),
+                        s3.rho.data(), s3.sig.data(), s3.ext.data(), &slab[t], q0, q1, d3[t]);
+      });
+      EXPECT_TRUE(sameBits(w1.deposit, w3.deposit)) << "axis " << axis;
+      EXPECT_TRUE(sameBits(w1.av, w3.av) && sameBits(w1.frac, w3.frac)) << "axis " << axis;
+      EXPECT_EQ(d1.outside_window, d3[0].outside_window + d3[1].outside_window + d3[2].outside_window);
+      EXPECT_EQ(d1.outside_grid, d3[0].outside_grid + d3[1].outside_grid + d3[2].outside_grid);
+      const long first = d3[0].first_bad >= 0 ? d3[0].first_bad
+                         : d3[1].first_bad >= 0 ? d3[1].first_bad : d3[2].first_bad;
+      EXPECT_EQ(d1.first_bad, first);
+      // the cell force on three z-layer ranges, the cuts' contributions added afterwards
+      if (axis == 2) {
+        couplingForceCells(g, w1.w, 1e-6, 3e-7);
+        const long nz = w3.w.nc[2];
+        const long k_cut[4] = {0, 2, nz / 2, nz};
+        std::vector<double> bottom(3 * 16 * w3.w.nc[0] * w3.w.nc[1]);
+        pool.run([&](int t) {
+          couplingForceCellsLayers(g, w3.w, 1e-6, 3e-7, k_cut[t], k_cut[t + 1],
+                                   bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t);
+        });
+        for (int t = 1; t < 3; ++t)
+          couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t);
+        EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm));
+        double fmax = 0;
+        for (double f : w1.force) fmax = std::max(fmax, std::abs(f));
+        EXPECT_GT(fmax, 0.0);
+      }
+    }
+    // the traction: serial, then three face ranges with their own memos
+    const size_t nf = m.faces.size() / 4;
+    std::vector<uint8_t> wetted(nf, 1);
+    for (size_t f = 0; f < nf; f += 5) wetted[f] = 0;
+    std::vector<double> f1(3 * m.nodes()), f3(3 * m.nodes()), face_force(16 * nf);
+    double p1 = 0, p3 = 0;
+    KernelCounts t1, t3[3];
+    traction(g, w1.w, m.nodes(), m.x.data(), nf, m.faces.data(), wetted.data(), f1.data(), &p1, t1);
+    SubWin w3(wb[0], wb[1]);
+    w3.stress = w1.stress, w3.vel = w1.vel, w3.frac = w1.frac, w3.av = w1.av;
+    std::vector<std::vector<double>> memo(3, std::vector<double>(6 * w3.w.cells()));
+    std::vector<std::vector<uint8_t>> state(3, std::vector<uint8_t>(w3.w.cells(), 0));
+    pool.run([&](int t) {
+      WindowView wt = w3.w;
+      wt.real_stress = memo[t].data(), wt.real_state = state[t].data();
+      size_t a0, a1;
+      splitRange(nf, t, 3, a0, a1);
+      tractionFaces(g, wt, m.x.data(), a0, a1, m.faces.data(), wetted.data(), face_force.data(),
+                    t3[t]);
+    });
+    tractionScatter(g, w3.w, m.nodes(), m.x.data(), nf, m.faces.data(), wetted.data(),
+                    face_force.data(), f3.data(), &p3);
+    EXPECT_TRUE(sameBits(f1, f3));
+    EXPECT_EQ(std::memcmp(&p1, &p3, sizeof p1), 0) << p1 << " vs " << p3;
+    EXPECT_EQ(t1.outside_window, t3[0].outside_window + t3[1].outside_window + t3[2].outside_window);
+    long substituted = 0;
+    for (long c = 0; c < w1.w.cells(); ++c) substituted += w1.rstate[c];
+    std::printf("  traction: %ld Gauss points outside the window, %ld cells substituted, power %.6e W\n",
+                t1.outside_window, substituted, p1);
+    EXPECT_GT(substituted, 0);
+  }
 }
