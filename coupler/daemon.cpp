@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -318,6 +319,9 @@ private:
   void assembleLagrange(bool totals);
   Box3 windowAround() const;
   void mirrorSymmetryPlanes();
+  /// The cell box of the non-zero fractions; `nodes` gets the node box of the non-zero forces
+  /// and mass changes (sendEuler() ships only these).
+  Box3 forceBoxes(Box3& nodes) const;
   void coupledLoop();
   Totals totals() const;
   void recordTotals(double t);
@@ -483,9 +487,67 @@ void Daemon::collect(const std::string& participant, const std::string& what) {
   pump(done, coupling_.step_timeout, late);
 }
 
+namespace {
+/// Is the value anything but +0 (bitwise: -0 counts, so that leaving it out changes no bit)?
+inline bool nonzeroBits(double v) {
+  uint64_t b;
+  std::memcpy(&b, &v, sizeof b);
+  return b != 0;
+}
+
+/// Copy the sub-box `sub` of an array over box `from` (x fastest, `comps` values per item) into
+/// a compact array over `sub`, row by row.
+void gatherRows(const Box3& from, const Box3& sub, int comps, const double* src, double* dst) {
+  const long nx = from.hi[0] - from.lo[0], ny = from.hi[1] - from.lo[1];
+  const size_t row = static_cast<size_t>(comps) * static_cast<size_t>(sub.hi[0] - sub.lo[0]);
+  for (long k = sub.lo[2]; k < sub.hi[2]; ++k)
+    for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
+      const long w = (sub.lo[0] - from.lo[0]) + nx * ((j - from.lo[1]) + ny * (k - from.lo[2]));
+      std::memcpy(dst, src + static_cast<size_t>(comps) * w, row * sizeof(double));
+      dst += row;
+    }
+}
+}  // namespace
+
+Box3 Daemon::forceBoxes(Box3& nodes) const {
+  // the cells with a non-zero fraction and the nodes with a non-zero force or mass change: the
+  // STEP's arrays cover only these (the participant reads zeros elsewhere). Row by row: the
+  // first and the last non-zero item of each row.
+  auto box = [](const Box3& over, auto&& nonzero) {
+    Box3 b;
+    bool any = false;
+    const long nx = over.hi[0] - over.lo[0];
+    long q = 0;
+    for (long k = over.lo[2]; k < over.hi[2]; ++k)
+      for (long j = over.lo[1]; j < over.hi[1]; ++j, q += nx) {
+        long i0 = 0, i1 = nx;
+        while (i0 < nx && !nonzero(q + i0)) ++i0;
+        if (i0 == nx) continue;
+        while (!nonzero(q + i1 - 1)) --i1;
+        const long lo[3] = {over.lo[0] + i0, j, k}, hi[3] = {over.lo[0] + i1, j + 1, k + 1};
+        for (int d = 0; d < 3; ++d) {
+          b.lo[d] = any ? std::min(b.lo[d], lo[d]) : lo[d];
+          b.hi[d] = any ? std::max(b.hi[d], hi[d]) : hi[d];
+        }
+        any = true;
+      }
+    return b;
+  };
+  const double* fr = bg_.fraction.data();
+  const double* f  = bg_.node_force.data();
+  const double* dm = bg_.node_dmass.data();
+  nodes = box(bg_.window.nodes(), [&](long q) {
+    return nonzeroBits(f[3 * q]) || nonzeroBits(f[3 * q + 1]) || nonzeroBits(f[3 * q + 2]) ||
+           nonzeroBits(dm[q]);
+  });
+  return box(bg_.window, [&](long q) { return nonzeroBits(fr[q]); });
+}
+
 void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, const Box3& reply) {
   const double t0 = now();
   const Box3 wcells = bg_.window, wnodes = bg_.window.nodes();
+  Box3 fcells, fnodes;
+  if (with_force) fcells = forceBoxes(fnodes);
   for (size_t r = 0; r < euler_.size(); ++r) {
     Rank& k = rank(euler_[r]);
     Message m(Type::Step);
@@ -494,8 +556,8 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
     m.dt    = dt;
     m.flags = flags;
     const Box3 block = bg_.blocks[r];
-    const Box3 cells = with_force ? wcells.intersect(block) : Box3{};
-    const Box3 nodes = with_force ? wnodes.intersect(block.nodes()) : Box3{};
+    const Box3 cells = with_force ? fcells.intersect(block) : Box3{};
+    const Box3 nodes = with_force ? fnodes.intersect(block.nodes()) : Box3{};
     m.add("cells_lo", DType::I64, {3}, cells.lo.data());
     m.add("cells_hi", DType::I64, {3}, cells.hi.data());
     m.add("nodes_lo", DType::I64, {3}, nodes.lo.data());
@@ -504,27 +566,11 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
       double* f  = m.addF64("node_force", {static_cast<uint64_t>(nodes.count()), 3});
       double* dm = m.addF64("node_mass_increment", {static_cast<uint64_t>(nodes.count())});
       double* fr = m.addF64("cell_artificial_fraction", {static_cast<uint64_t>(cells.count())});
-      for (long kk = nodes.lo[2]; kk < nodes.hi[2]; ++kk) {
-        for (long j = nodes.lo[1]; j < nodes.hi[1]; ++j) {
-          for (long i = nodes.lo[0]; i < nodes.hi[0]; ++i) {
-            const long w = (i - wnodes.lo[0]) +
-                           (wnodes.hi[0] - wnodes.lo[0]) *
-                               ((j - wnodes.lo[1]) + (wnodes.hi[1] - wnodes.lo[1]) * (kk - wnodes.lo[2]));
-            for (int d = 0; d < 3; ++d) *f++ = bg_.node_force[3 * w + d];
-            *dm++ = bg_.node_dmass[w];
-          }
-        }
+      if (!nodes.empty()) {
+        gatherRows(wnodes, nodes, 3, bg_.node_force.data(), f);
+        gatherRows(wnodes, nodes, 1, bg_.node_dmass.data(), dm);
       }
-      for (long kk = cells.lo[2]; kk < cells.hi[2]; ++kk) {
-        for (long j = cells.lo[1]; j < cells.hi[1]; ++j) {
-          for (long i = cells.lo[0]; i < cells.hi[0]; ++i) {
-            const long w = (i - wcells.lo[0]) +
-                           (wcells.hi[0] - wcells.lo[0]) *
-                               ((j - wcells.lo[1]) + (wcells.hi[1] - wcells.lo[1]) * (kk - wcells.lo[2]));
-            *fr++ = bg_.fraction[w];
-          }
-        }
-      }
+      if (!cells.empty()) gatherRows(wcells, cells, 1, bg_.fraction.data(), fr);
     }
     const bool totals = flags & flag::kTotals;
     const Box3 rc = totals ? block : reply.intersect(block);
@@ -606,46 +652,39 @@ void Daemon::assembleEuler(bool totals) {
           if (r == 0) bg_.reported_totals.assign(t.begin(), t.end());
         }
       }
-      // scatter into the window (the part of it this rank holds) and the whole-grid arrays
-      size_t q = 0;
-      for (long kk = rc.lo[2]; kk < rc.hi[2]; ++kk)
-        for (long j = rc.lo[1]; j < rc.hi[1]; ++j)
-          for (long i = rc.lo[0]; i < rc.hi[0]; ++i, ++q) {
-            if (i >= win.lo[0] && i < win.hi[0] && j >= win.lo[1] && j < win.hi[1] &&
-                kk >= win.lo[2] && kk < win.hi[2]) {
-              const long w = (i - win.lo[0]) + (win.hi[0] - win.lo[0]) *
-                                                   ((j - win.lo[1]) + (win.hi[1] - win.lo[1]) * (kk - win.lo[2]));
-              for (int c = 0; c < 6; ++c) bg_.cell_stress[6 * w + c] = stress[6 * q + c];
-              bg_.cell_density[w] = dens[q];
-            }
-            if (totals) {
-              const long g = i + grid.hi[0] * (j + grid.hi[1] * kk);
-              bg_.all_density[g] = dens[q];
-              bg_.all_energy[g]  = energy[q];
-              for (int c = 0; c < 6; ++c) bg_.all_stress[6 * g + c] = stress[6 * q + c];
-            }
+      // scatter into the window (the part of it this rank holds), row by row, and the
+      // whole-grid arrays
+      auto scatter = [](const Box3& from, const Box3& to, int comps, const double* src,
+                        double* dst) {
+        const Box3 sub = from.intersect(to);
+        if (sub.empty()) return;
+        const long fx = from.hi[0] - from.lo[0], fy = from.hi[1] - from.lo[1];
+        const long tx = to.hi[0] - to.lo[0], ty = to.hi[1] - to.lo[1];
+        const size_t row = static_cast<size_t>(comps) * static_cast<size_t>(sub.hi[0] - sub.lo[0]);
+        for (long kk = sub.lo[2]; kk < sub.hi[2]; ++kk)
+          for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
+            const long a = (sub.lo[0] - from.lo[0]) + fx * ((j - from.lo[1]) + fy * (kk - from.lo[2]));
+            const long b = (sub.lo[0] - to.lo[0]) + tx * ((j - to.lo[1]) + ty * (kk - to.lo[2]));
+            std::memcpy(dst + static_cast<size_t>(comps) * b, src + static_cast<size_t>(comps) * a,
+                        row * sizeof(double));
           }
-      q = 0;
-      for (long kk = rn.lo[2]; kk < rn.hi[2]; ++kk)
-        for (long j = rn.lo[1]; j < rn.hi[1]; ++j)
-          for (long i = rn.lo[0]; i < rn.hi[0]; ++i, ++q) {
-            if (i >= wn.lo[0] && i < wn.hi[0] && j >= wn.lo[1] && j < wn.hi[1] && kk >= wn.lo[2] &&
-                kk < wn.hi[2]) {
-              const long w = (i - wn.lo[0]) + (wn.hi[0] - wn.lo[0]) *
-                                                  ((j - wn.lo[1]) + (wn.hi[1] - wn.lo[1]) * (kk - wn.lo[2]));
-              for (int c = 0; c < 3; ++c) bg_.node_velocity[3 * w + c] = vel[3 * q + c];
-            }
-            if (totals) {
-              const long g = i + gn.hi[0] * (j + gn.hi[1] * kk);
-              for (int c = 0; c < 3; ++c) bg_.all_velocity[3 * g + c] = vel[3 * q + c];
-            }
-          }
+      };
+      scatter(rc, win, 6, stress.data(), bg_.cell_stress.data());
+      scatter(rc, win, 1, dens.data(), bg_.cell_density.data());
+      scatter(rn, wn, 3, vel.data(), bg_.node_velocity.data());
+      if (totals) {
+        scatter(rc, grid, 1, dens.data(), bg_.all_density.data());
+        scatter(rc, grid, 1, energy.data(), bg_.all_energy.data());
+        scatter(rc, grid, 6, stress.data(), bg_.all_stress.data());
+        scatter(rn, gn, 3, vel.data(), bg_.all_velocity.data());
+      }
     } catch (const wire::ProtocolError& e) {
       reply(k.id, std::string("rejected DATA: ") + e.what());
       fail(strf("%s sent invalid DATA %s: %s", who(k).c_str(), when().c_str(), e.what()));
     }
   }
   bg_.totals_valid = totals;
+  ++bg_.data_version;
   wall_unpack_ += now() - t0;
 }
 
@@ -788,20 +827,22 @@ Box3 Daemon::windowAround() const {
 void Daemon::mirrorSymmetryPlanes() {
   const Box3 wn = bg_.window.nodes();
   const long nx = wn.hi[0] - wn.lo[0], ny = wn.hi[1] - wn.lo[1];
-  for (long k = wn.lo[2]; k < wn.hi[2]; ++k)
-    for (long j = wn.lo[1]; j < wn.hi[1]; ++j)
-      for (long i = wn.lo[0]; i < wn.hi[0]; ++i) {
-        const long idx[3] = {i, j, k};
-        const long w = (i - wn.lo[0]) + nx * ((j - wn.lo[1]) + ny * (k - wn.lo[2]));
-        for (int d = 0; d < 3; ++d) {
-          for (int side = 0; side < 2; ++side) {
-            if (bg_.boundary[2 * d + side].type != scene::EulerBoundary::Type::Symmetry) continue;
-            if (idx[d] != (side ? bg_.geom.n[d] : 0)) continue;
-            for (int c = 0; c < 3; ++c) bg_.node_force[3 * w + c] *= (c == d ? 0.0 : 2.0);
-            bg_.node_dmass[w] *= 2.0;
-          }
+  const long stride[3] = {1, nx, nx * ny};
+  // only the nodes on each symmetry plane the window reaches (a node on two planes gets both)
+  for (int d = 0; d < 3; ++d) {
+    for (int side = 0; side < 2; ++side) {
+      if (bg_.boundary[2 * d + side].type != scene::EulerBoundary::Type::Symmetry) continue;
+      const long plane = side ? bg_.geom.n[d] : 0;
+      if (plane < wn.lo[d] || plane >= wn.hi[d]) continue;
+      const int d1 = (d + 1) % 3, d2 = (d + 2) % 3;
+      for (long b = 0; b < wn.hi[d2] - wn.lo[d2]; ++b)
+        for (long a = 0; a < wn.hi[d1] - wn.lo[d1]; ++a) {
+          const long w = (plane - wn.lo[d]) * stride[d] + a * stride[d1] + b * stride[d2];
+          for (int c = 0; c < 3; ++c) bg_.node_force[3 * w + c] *= (c == d ? 0.0 : 2.0);
+          bg_.node_dmass[w] *= 2.0;
         }
-      }
+    }
+  }
 }
 
 // --- conservation ----------------------------------------------------------------------------------

@@ -26,6 +26,15 @@ public:
                  MethodStats& stats) override {
     deposit(bg, body, stats);
     WindowView w = bg.view();
+    if (memo_data_ != bg.data_version) {
+      // the substituted stresses are memoised per deposit and background data: new data since
+      // the last traction on this deposit (css-offset's first step) starts the memos afresh
+      std::fill(bg.real_state.begin(), bg.real_state.end(), 0);
+      for (int t = 1; t < workers_.size(); ++t) {
+        std::fill(memo_state_[t].begin(), memo_state_[t].end(), 0);
+      }
+      memo_data_ = bg.data_version;
+    }
     node_force.resize(3 * body.nodes());  // traction() zeroes it
     const size_t nf = body.faces.size() / 4;
     const int nt = workers_.size();
@@ -185,12 +194,15 @@ private:
       }
       KernelCounts counts[kMaxThreads];
       workers_.run([&](int t) {
-        size_t q0, q1;
-        splitRange(n_, t, nt, q0, q1);
         depositBodySlab(bg.geom, w, n_, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
-                        sig_.data(), ext_.data(), &slab[t], q0, q1, counts[t]);
+                        sig_.data(), ext_.data(), &slab[t], counts[t]);
       });
-      for (int t = 0; t < nt; ++t) merge(c, counts[t]);
+      // the first offending sample is the least of the slabs' (each counts its own)
+      for (int t = 0; t < nt; ++t) {
+        const long first = c.first_bad;
+        merge(c, counts[t]);
+        if (first >= 0 && counts[t].first_bad >= 0) c.first_bad = std::min(first, counts[t].first_bad);
+      }
     }
   }
 
@@ -243,6 +255,7 @@ private:
   std::vector<double> memo_stress_[kMaxThreads];
   std::vector<uint8_t> memo_state_[kMaxThreads];
   std::vector<long> hist_;
+  long memo_data_ = -1;  ///< bg.data_version the memos of substituted stresses were made with
   size_t n_ = 0;
   long sampled_ = -1, deposited_window_ = -1, deposited_sample_ = -1;
   double volume_ = 0, art_volume_ = 0;

@@ -394,26 +394,38 @@ void indicator(const GridGeom& g, WindowView& w, size_t ns, const double* sx, co
 void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, const double* sw,
                  const double* sv, const double* sa, const double* srho, const double* ssig,
                  const double* sext, KernelCounts& counts) noexcept {
-  depositBodySlab(g, w, ns, sx, sw, sv, sa, srho, ssig, sext, nullptr, 0, ns, counts);
+  depositBodySlab(g, w, ns, sx, sw, sv, sa, srho, ssig, sext, nullptr, counts);
 }
 
 void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
                      const double* sw, const double* sv, const double* sa, const double* srho,
                      const double* ssig, const double* sext, const DepositSlab* slab,
-                     size_t count_begin, size_t count_end, KernelCounts& counts) noexcept {
+                     KernelCounts& counts) noexcept {
   forSlabCells(w, slab, [&](long c) {
     w.real_state[c] = 0;
     for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
   });
+  // the slab counts the samples whose centre cell, clamped to the window, it holds (the first
+  // slab those outside the grid)
+  const bool first_slab = !slab || slab->lo <= w.lo[slab->axis];
+  const int ax = slab ? slab->axis : 0;
+  const double inv_h = 1.0 / g.h[ax];
+  const double win_lo = static_cast<double>(w.lo[ax]), win_top = static_cast<double>(w.hi[ax] - 1);
+  const double own_lo = slab ? static_cast<double>(slab->lo) : 0.0;
+  const double own_hi = slab ? static_cast<double>(slab->hi) : 0.0;
   for (size_t q = 0; q < ns; ++q) {
-    const bool counted = q >= count_begin && q < count_end;
     if (!insideGrid(g, sx + 3 * q)) {
-      if (!counted) continue;
+      if (!first_slab) continue;
       ++counts.outside_grid;
       if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
       continue;
     }
-    if (slab && !counted && !mayReach(g, *slab, sx + 3 * q, sext + 3 * q)) continue;
+    bool counted = true;
+    if (slab) {
+      const double ci = std::clamp(std::floor((sx[3 * q + ax] - g.lower[ax]) * inv_h), win_lo, win_top);
+      counted = ci >= own_lo && ci < own_hi;
+      if (!counted && !mayReach(g, *slab, sx + 3 * q, sext + 3 * q)) continue;
+    }
     // the sample's contributions in the lanes of DepositLane, formed once: mass, momentum,
     // inertial force (rho a), stress integral and volume; each overlapped cell gets f times them
     // (four vector multiply-adds)
@@ -448,61 +460,74 @@ void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_sh
   couplingForceCellsLayers(g, w, dt, v_shift, 0, w.nc[2], nullptr);
 }
 
-void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, double v_shift,
-                              long k_begin, long k_end, double* bottom) noexcept {
+namespace {
+/// couplingForceCells() on the cells of layer k; with Buffered, their contributions to the
+/// layer's bottom nodes go to `bottom` instead (couplingForceCellsLayers()).
+template <bool Buffered>
+inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, double v_shift,
+                            long k, double* bottom) {
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
-  // this call's node layers: [k_begin, k_end] for the first layers, else (k_begin, k_end]
-  // (node layer k_begin belongs to the call below, which ran the cells under it)
-  for (long i = (k_begin == 0 ? 0 : k_begin + 1) * sz; i < (k_end + 1) * sz; ++i) {
-    w.node_force[3 * i] = w.node_force[3 * i + 1] = w.node_force[3 * i + 2] = 0;
-    w.node_dmass[i] = 0;
-  }
-  const double inv_dt = 1.0 / dt;
   // one-point rule at the centre of a box cell: N_i = 1/8, grad N_i = (+-1/(4 hx), ...)
   const double gx = 0.25 / g.h[0], gy = 0.25 / g.h[1], gz = 0.25 / g.h[2];
-  for (long k = k_begin; k < k_end; ++k) {
-    const bool buffered = bottom && k == k_begin && k_begin > 0;
-    for (long j = 0; j < w.nc[1]; ++j) {
-      for (long i = 0; i < w.nc[0]; ++i) {
-        const long c = i + w.nc[0] * (j + w.nc[1] * k);
-        const double va = w.art_volume[c];
-        if (va == 0) continue;
-        const long n0 = i + sy * j + sz * k;
-        const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
-                            n0 + sz + sy, n0 + sz + sy + 1};
-        double ve[3] = {0, 0, 0};
-        for (int a = 0; a < 8; ++a)
-          for (int d = 0; d < 3; ++d) ve[d] += 0.125 * w.node_velocity[3 * nd[a] + d];
-        const double* dep = w.deposit + kDepLanes * c;
-        const double M    = dep[kDepMass];
-        const double* Q   = dep + kDepForce;
-        double inertia[3], ds[6];
-        for (int d = 0; d < 3; ++d) {
-          const double P = dep[kDepMomentum + d] + v_shift * Q[d];
-          inertia[d] = 0.125 * ((P - ve[d] * M) * inv_dt - Q[d]);
-        }
-        for (int m = 0; m < 6; ++m) ds[m] = va * w.cell_stress[6 * c + m] - dep[kDepStress + m];
-        const double dm = 0.125 * (M - va * w.cell_density[c]);
-        // node a gets inertia + grad N_a . ds, grad N_a = (+-gx, +-gy, +-gz): the three columns
-        // of ds (symmetric) times the gradient's components, as vectors (x y z, 0)
-        const V4 in4  = {inertia[0], inertia[1], inertia[2], 0.0};
-        const V4 colx = {gx * ds[0], gx * ds[3], gx * ds[5], 0.0};  // xx xy zx
-        const V4 coly = {gy * ds[3], gy * ds[1], gy * ds[4], 0.0};  // xy yy yz
-        const V4 colz = {gz * ds[5], gz * ds[4], gz * ds[2], 0.0};  // zx yz zz
-        for (int a = 0; a < 8; ++a) {
-          const V4 f4 = in4 + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
-                        (((a >> 2) & 1) ? colz : -colz);
-          if (buffered && a < 4) {
-            // node layer k_begin is the call below's: kept for couplingForceCellsBottom()
-            double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);
-            b[0] = f4[0], b[1] = f4[1], b[2] = f4[2], b[3] = dm;
-            continue;
-          }
-          double* nf = w.node_force + 3 * nd[a];
-          for (int kq = 0; kq < 3; ++kq) nf[kq] += f4[kq];
-          w.node_dmass[nd[a]] += dm;
-        }
+  for (long j = 0; j < w.nc[1]; ++j) {
+    for (long i = 0; i < w.nc[0]; ++i) {
+      const long c = i + w.nc[0] * (j + w.nc[1] * k);
+      const double va = w.art_volume[c];
+      if (va == 0) continue;
+      const long n0 = i + sy * j + sz * k;
+      const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
+                          n0 + sz + sy, n0 + sz + sy + 1};
+      double ve[3] = {0, 0, 0};
+      for (int a = 0; a < 8; ++a)
+        for (int d = 0; d < 3; ++d) ve[d] += 0.125 * w.node_velocity[3 * nd[a] + d];
+      const double* dep = w.deposit + kDepLanes * c;
+      const double M    = dep[kDepMass];
+      const double* Q   = dep + kDepForce;
+      double inertia[3], ds[6];
+      for (int d = 0; d < 3; ++d) {
+        const double P = dep[kDepMomentum + d] + v_shift * Q[d];
+        inertia[d] = 0.125 * ((P - ve[d] * M) * inv_dt - Q[d]);
       }
+      for (int m = 0; m < 6; ++m) ds[m] = va * w.cell_stress[6 * c + m] - dep[kDepStress + m];
+      const double dm = 0.125 * (M - va * w.cell_density[c]);
+      // node a gets inertia + grad N_a . ds, grad N_a = (+-gx, +-gy, +-gz): the three columns
+      // of ds (symmetric) times the gradient's components, as vectors (x y z, 0)
+      const V4 in4  = {inertia[0], inertia[1], inertia[2], 0.0};
+      const V4 colx = {gx * ds[0], gx * ds[3], gx * ds[5], 0.0};  // xx xy zx
+      const V4 coly = {gy * ds[3], gy * ds[1], gy * ds[4], 0.0};  // xy yy yz
+      const V4 colz = {gz * ds[5], gz * ds[4], gz * ds[2], 0.0};  // zx yz zz
+      for (int a = 0; a < 8; ++a) {
+        const V4 f4 = in4 + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
+                      (((a >> 2) & 1) ? colz : -colz);
+        if (Buffered && a < 4) {
+          double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);
+          b[0] = f4[0], b[1] = f4[1], b[2] = f4[2], b[3] = dm;
+          continue;
+        }
+        double* nf = w.node_force + 3 * nd[a];
+        for (int kq = 0; kq < 3; ++kq) nf[kq] += f4[kq];
+        w.node_dmass[nd[a]] += dm;
+      }
+    }
+  }
+}
+}  // namespace
+
+void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, double v_shift,
+                              long k_begin, long k_end, double* bottom) noexcept {
+  const long sz = w.nn[0] * w.nn[1];
+  // this call's node layers: [k_begin, k_end] for the first layers, else (k_begin, k_end]
+  // (node layer k_begin belongs to the call below, which ran the cells under it)
+  const long n0 = (k_begin == 0 ? 0 : k_begin + 1) * sz, n1 = (k_end + 1) * sz;
+  std::fill(w.node_force + 3 * n0, w.node_force + 3 * n1, 0.0);
+  std::fill(w.node_dmass + n0, w.node_dmass + n1, 0.0);
+  const double inv_dt = 1.0 / dt;
+  for (long k = k_begin; k < k_end; ++k) {
+    if (bottom && k == k_begin && k_begin > 0) {
+      // node layer k_begin is the call below's: kept for couplingForceCellsBottom()
+      forceCellsLayer<true>(g, w, inv_dt, v_shift, k, bottom);
+    } else {
+      forceCellsLayer<false>(g, w, inv_dt, v_shift, k, nullptr);
     }
   }
 }

@@ -129,13 +129,14 @@ struct DepositSlab {
 
 /// depositBody() restricted to the cells of `slab` (null: the whole window): zeroes, deposits
 /// into and sets the fractions of those cells only; every sample is visited in order, so each
-/// cell gets the same sums as from depositBody(), whatever the slabs. The samples
-/// [count_begin, count_end) are the ones this call counts in `counts` (outside the grid or the
-/// window), so that slabs covering the window count each sample once.
+/// cell gets the same sums as from depositBody(), whatever the slabs. A slab counts in `counts`
+/// (outside the grid or the window) the samples whose centre cell, clamped to the window, it
+/// holds, and the first slab those outside the grid: slabs that tile the window count each
+/// sample once.
 void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
                      const double* sw, const double* sv, const double* sa, const double* srho,
                      const double* ssig, const double* sext, const DepositSlab* slab,
-                     size_t count_begin, size_t count_end, KernelCounts& counts) noexcept;
+                     KernelCounts& counts) noexcept;
 
 /// The coupling force and mass change with the background's own one-point quadrature per cell
 /// applied to the body's deposit (depositBody()): for each cell c with artificial volume V^A_c,

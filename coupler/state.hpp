@@ -57,6 +57,7 @@ struct Background {
   std::vector<double> art_volume, fraction, real_stress, node_force, node_dmass;
   std::vector<double> deposit;  ///< (cells, kDepLanes) the body's deposit (WindowView)
   long window_version = 0;  ///< increases whenever the window box changes
+  long data_version   = 0;  ///< increases with every DATA assembled into the window
   std::vector<uint8_t> real_state;
   // the whole grid's fields for conservation totals (filled on TOTALS steps only)
   bool totals_valid = false;

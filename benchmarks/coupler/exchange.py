@@ -48,11 +48,14 @@ def main() -> int:
     n_nodes = 101 * 101 * 2
     n_elem = 100 * 100
     # per coupled step (css): body DATA (x, v, a: 9/node; stress 6 + density 1 per element),
-    # STEP to the body (traction 3/node), background DATA and STEP on the body's window
+    # STEP to the body (traction 3/node), background DATA on the body's window, and the STEP to
+    # the background on the cells and nodes the body's deposit reaches (the rest is zero)
     window_cells = 40 * 40 * 4  # the plate's window spans the whole small grid
     window_nodes = 41 * 41 * 5
+    deposit_cells = 32 * 32 * 2  # the plate [0.1, 0.9]^2 x [0.04, 0.06] on cells of 0.025
+    deposit_nodes = 33 * 33 * 3
     doubles = (9 * n_nodes + 7 * n_elem) + 3 * n_nodes + (7 * window_cells + 3 * window_nodes) \
-        + (4 * window_nodes + window_cells)
+        + (4 * deposit_nodes + deposit_cells)
     print(f"plate: {n_nodes} interface vertices, {n_elem} elements; grid window {window_cells} "
           f"cells; {doubles * 8 / 1e6:.2f} MB moved per coupled step "
           f"(body {(12 * n_nodes + 7 * n_elem) * 8 / 1e6:.2f} MB)")

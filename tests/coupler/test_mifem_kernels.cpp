@@ -872,18 +872,20 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
       KernelCounts d3[3];
       pool.run([&](int t) {
         slab[t].axis = axis, slab[t].lo = cuts[t], slab[t].hi = cuts[t + 1];
-        size_t q0, q1;
-        splitRange(s3.n, t, 3, q0, q1);
         depositBodySlab(g, w3.w, s3.n, s3.x.data(), s3.w.data(), s3.v.data(), s3.a.data(),
-                        s3.rho.data(), s3.sig.data(), s3.ext.data(), &slab[t], q0, q1, d3[t]);
+                        s3.rho.data(), s3.sig.data(), s3.ext.data(), &slab[t], d3[t]);
       });
       EXPECT_TRUE(sameBits(w1.deposit, w3.deposit)) << "axis " << axis;
       EXPECT_TRUE(sameBits(w1.av, w3.av) && sameBits(w1.frac, w3.frac)) << "axis " << axis;
       EXPECT_EQ(d1.outside_window, d3[0].outside_window + d3[1].outside_window + d3[2].outside_window);
       EXPECT_EQ(d1.outside_grid, d3[0].outside_grid + d3[1].outside_grid + d3[2].outside_grid);
-      const long first = d3[0].first_bad >= 0 ? d3[0].first_bad
-                         : d3[1].first_bad >= 0 ? d3[1].first_bad : d3[2].first_bad;
+      long first = -1;
+      for (const auto& d : d3)
+        if (d.first_bad >= 0) first = first < 0 ? d.first_bad : std::min(first, d.first_bad);
       EXPECT_EQ(d1.first_bad, first);
+      if (d1.outside_window) {
+        EXPECT_GE(first, 0);
+      }
       // the cell force on three z-layer ranges, the cuts' contributions added afterwards
       if (axis == 2) {
         couplingForceCells(g, w1.w, 1e-6, 3e-7);
