@@ -56,9 +56,19 @@ public:
                     face_force_.data(), counts[t]);
     });
     for (int t = 0; t < nt; ++t) merge(stats.counts, counts[t]);
-    tractionScatter(bg.geom, w, body.nodes(), body.x.data(), nf, body.faces.data(),
-                    body.wetted.data(), face_force_.data(), node_force.data(),
-                    &stats.power_background);
+    const size_t nn = body.nodes();
+    tractionScatter(nn, nf, body.faces.data(), body.wetted.data(), face_force_.data(),
+                    node_force.data());
+    // the background side of the power: the nodes' terms in parts, summed in node order
+    power_term_.resize(nn);
+    power_used_.resize(nn);
+    workers_.run([&](int t) {
+      size_t i0, i1;
+      splitRange(nn, t, nt, i0, i1);
+      tractionPowerTerms(bg.geom, w, i0, i1, body.x.data(), node_force.data(),
+                         power_term_.data(), power_used_.data());
+    });
+    stats.power_background = tractionPowerSum(nn, power_term_.data(), power_used_.data());
   }
 
   void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
@@ -251,7 +261,8 @@ private:
   int k_;
   bool cells_;
   Workers workers_;
-  std::vector<double> face_force_, bottom_;
+  std::vector<double> face_force_, bottom_, power_term_;
+  std::vector<uint8_t> power_used_;
   std::vector<double> memo_stress_[kMaxThreads];
   std::vector<uint8_t> memo_state_[kMaxThreads];
   std::vector<long> hist_;

@@ -904,10 +904,9 @@ void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_b
   }
 }
 
-void tractionScatter(const GridGeom& g, const WindowView& w, size_t n_nodes, const double* x,
-                     size_t n_faces, const int64_t* faces, const uint8_t* wetted,
-                     const double* face_force, double* node_force,
-                     double* power_background) noexcept {
+void tractionScatter(size_t n_nodes, size_t n_faces, const int64_t* faces,
+                     const uint8_t* wetted, const double* face_force,
+                     double* node_force) noexcept {
   for (size_t i = 0; i < 3 * n_nodes; ++i) node_force[i] = 0;
   for (size_t f = 0; f < n_faces; ++f) {
     if (wetted && !wetted[f]) continue;
@@ -915,7 +914,29 @@ void tractionScatter(const GridGeom& g, const WindowView& w, size_t n_nodes, con
       for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += face_force[16 * f + 4 * b + d];
     }
   }
-  *power_background = backgroundPower(CellUnits(g), w, n_nodes, x, node_force);
+}
+
+void tractionPowerTerms(const GridGeom& g, const WindowView& w, size_t i_begin, size_t i_end,
+                        const double* x, const double* node_force, double* term,
+                        uint8_t* used) noexcept {
+  const CellUnits u(g);
+  for (size_t i = i_begin; i < i_end; ++i) {
+    const double* f = node_force + 3 * i;
+    used[i] = 0;
+    if (f[0] == 0 && f[1] == 0 && f[2] == 0) continue;
+    double ve[3];
+    if (velocityAt(u, w, x + 3 * i, ve)) {
+      term[i] = f[0] * ve[0] + f[1] * ve[1] + f[2] * ve[2];
+      used[i] = 1;
+    }
+  }
+}
+
+double tractionPowerSum(size_t n_nodes, const double* term, const uint8_t* used) noexcept {
+  double power = 0;
+  for (size_t i = 0; i < n_nodes; ++i)
+    if (used[i]) power += term[i];
+  return power;
 }
 
 void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx,

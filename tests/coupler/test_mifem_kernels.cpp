@@ -924,8 +924,15 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
       tractionFaces(g, wt, m.x.data(), a0, a1, m.faces.data(), wetted.data(), face_force.data(),
                     t3[t]);
     });
-    tractionScatter(g, w3.w, m.nodes(), m.x.data(), nf, m.faces.data(), wetted.data(),
-                    face_force.data(), f3.data(), &p3);
+    tractionScatter(m.nodes(), nf, m.faces.data(), wetted.data(), face_force.data(), f3.data());
+    std::vector<double> term(m.nodes(), 7.0);
+    std::vector<uint8_t> used(m.nodes(), 1);
+    pool.run([&](int t) {
+      size_t i0, i1;
+      splitRange(m.nodes(), t, 3, i0, i1);
+      tractionPowerTerms(g, w3.w, i0, i1, m.x.data(), f3.data(), term.data(), used.data());
+    });
+    p3 = tractionPowerSum(m.nodes(), term.data(), used.data());
     EXPECT_TRUE(sameBits(f1, f3));
     EXPECT_EQ(std::memcmp(&p1, &p3, sizeof p1), 0) << p1 << " vs " << p3;
     EXPECT_EQ(t1.outside_window, t3[0].outside_window + t3[1].outside_window + t3[2].outside_window);
