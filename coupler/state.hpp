@@ -60,6 +60,7 @@ struct Background {
   /// background imposes after its velocity update (interfaceVelocity(); empty with relax)
   std::vector<double> node_pin_weight, node_pin_velocity, pin_scratch;
   long window_version = 0;  ///< increases whenever the window box changes
+  long data_version   = 0;  ///< increases with every DATA assembled into the window
   std::vector<uint8_t> real_state;
   // the whole grid's fields for conservation totals (filled on TOTALS steps only)
   bool totals_valid = false;
