@@ -213,7 +213,9 @@ TEST(EulerHook, ExcludedArtificialStressLeavesInteriorNodesUnloadedAndBalancesTh
                 "external work %.4g J, energy balance error %.3g\n",
                 exclude ? "excluded" : "kept", moved[exclude], l.external_work, err);
     EXPECT_LT(err, 1e-12);
-    if (exclude) EXPECT_GT(std::fabs(l.external_work), 1e-6);
+    if (exclude) {
+      EXPECT_GT(std::fabs(l.external_work), 1e-6);
+    }
   }
   EXPECT_GT(moved[0], 1e-3);   // the sphere's pressure jump moves them without the exclusion
   EXPECT_EQ(moved[1], 0.0);    // and not at all with it
