@@ -721,6 +721,18 @@ void Solver::ledgerLagrange(double dt) {
     }
   };
   if (hook) {
+    // an interior node the hook leaves alone (no force, no mass, not pinned) has m (v - u) =
+    // dt f to round-off: only the boundary nodes and those the hook touches are visited (the
+    // coupler's window, not the whole grid); with the excluded artificial stress every node is
+    const double* fx = ext_force_ ? f_.f_ext[0].data() : nullptr;
+    const double* fy = ext_force_ ? f_.f_ext[1].data() : nullptr;
+    const double* fz = ext_force_ ? f_.f_ext[2].data() : nullptr;
+    const double* dm = ext_mass_ ? f_.dm_ext.data() : nullptr;
+    const double* pw = ext_pin_ ? f_.pin_w.data() : nullptr;
+    auto touched = [&](long n) {
+      return exclude_art_ || (fx && (fx[n] != 0.0 || fy[n] != 0.0 || fz[n] != 0.0)) ||
+             (dm && dm[n] != 0.0) || (pw && pw[n] != 0.0);
+    };
     for (int kk = 0; kk <= L_.n[2]; ++kk) {
       for (int j = 0; j <= L_.n[1]; ++j) {
         for (int i = 0; i <= L_.n[0]; ++i) {
@@ -728,6 +740,7 @@ void Solver::ledgerLagrange(double dt) {
           const int gi[3] = {L_.offset[0] + i, L_.offset[1] + j, L_.offset[2] + kk};
           bool boundary   = false;
           for (int d = 0; d < 3; ++d) boundary = boundary || gi[d] == 0 || gi[d] == L_.global[d];
+          if (!boundary && !touched(L_.idx(i, j, kk))) continue;
           visit(i, j, kk, boundary);
         }
       }
