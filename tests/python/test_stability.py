@@ -130,3 +130,20 @@ def test_light_body_past_the_added_mass_onset_fails_inside_the_artificial_domain
     cell = int(reason.split("cell (")[1].split(",")[0])
     assert 81 <= cell <= 118
     assert "step" in reason and "t = " in reason and ") m" in reason
+
+
+def test_pinned_interface_runs_plain_css_stable_past_its_relaxed_onset(tmp_path):
+    """coupling.interface_velocity: pin (strong velocity continuity at the body's surface) on the
+    kicked slab at rho_L / rho_E = 0.2 (beta 0.85 per step): plain css, unstable there with the
+    relaxed interface (kick energy x1100, stopped by the energy guard in 12 us: the tests above),
+    radiates the kick away (docs/stability.md, "Strong interface velocity")."""
+    ov = sweep.kick_overrides(RATIO)
+    ov.update({"coupling.scheme": "css", "coupling.interface_velocity": "pin"})
+    r, out = run(tmp_path, "stability_slab", ov, "pin")
+    growth = sweep.kick_growth(out)
+    o = stability.judge(out, "kick", "kick", "css", "none", RATIO, 0.0)
+    print(f"css, pin, kicked slab at rho ratio {RATIO}: status {o.status}, beta {o.beta_run:.3f} "
+          f"per step, body kinetic energy end / 10 % = {growth:.3e}")
+    assert r.exit_code == 0 and o.status == "ok"
+    assert o.beta_run > 0.8
+    assert growth < 0.5
