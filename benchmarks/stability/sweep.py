@@ -235,6 +235,8 @@ def main(argv=None) -> int:
     ap.add_argument("--family", action="append", choices=list(FAMILIES))
     ap.add_argument("--out", default=str(REPO / "out" / "stability"))
     ap.add_argument("--bisect", action="store_true", help="measure the onset on the kick family")
+    ap.add_argument("--bisect-lo", type=float, default=0.05,
+                    help="lower (unstable) end of the bisection's density-ratio bracket")
     ap.add_argument("--reuse", action="store_true",
                     help="do not rerun cases whose output exists; judge them again")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -277,7 +279,7 @@ def main(argv=None) -> int:
                             "kick_growth": r.extra.get("kick_growth", "")})
         draw_map(rows, out / "stability_map.png")
     if a.bisect:
-        onsets = [bisect_onset(out, s, t) for s, t in SCHEMES]
+        onsets = [bisect_onset(out, s, t, lo=a.bisect_lo) for s, t in SCHEMES]
         with open(out / "onset.csv", "w", newline="") as f:
             keys = sorted({k for o in onsets for k in o})
             w = csv.DictWriter(f, fieldnames=keys)
