@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "core/artificial_stress.hpp"
+
 namespace celeris::coupler {
 
 namespace {
@@ -457,21 +459,20 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
 }
 
 namespace {
-/// artificial_stress: exclude — the fraction of cell (i, j, k)'s stress the background leaves
-/// out: its artificial fraction when it and its 6 face neighbours (those inside the window;
-/// outside the grid the background mirrors or copies the cell) are covered, else 0. The same
-/// rule as celeris-euler's Solver::scaleArtificialStress().
+/// artificial_stress: exclude — the excluded fraction of window cell (i, j, k)
+/// (core/artificial_stress.hpp), with the face neighbours inside the window (outside the grid
+/// the background mirrors or copies the cell; the window's other edges are never covered).
 inline double excludedFraction(const WindowView& w, long i, long j, long k) {
-  constexpr double kCovered = 1.0 - 1e-9;
   const long c = i + w.nc[0] * (j + w.nc[1] * k);
-  if (w.fraction[c] < kCovered) return 0.0;
   const long ii[3] = {i, j, k};
   const long st[3] = {1, w.nc[0], w.nc[0] * w.nc[1]};
+  double nb[6];
+  int n = 0;
   for (int d = 0; d < 3; ++d) {
-    if (ii[d] > 0 && w.fraction[c - st[d]] < kCovered) return 0.0;
-    if (ii[d] + 1 < w.nc[d] && w.fraction[c + st[d]] < kCovered) return 0.0;
+    if (ii[d] > 0) nb[n++] = w.fraction[c - st[d]];
+    if (ii[d] + 1 < w.nc[d]) nb[n++] = w.fraction[c + st[d]];
   }
-  return w.fraction[c];
+  return excludedArtificialFraction(w.fraction[c], nb, n);
 }
 }  // namespace
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/artificial_stress.hpp"
 #include "core/error.hpp"
 #include "core/log.hpp"
 
@@ -1313,21 +1314,6 @@ void Solver::excludeArtificialStress(bool on) {
   }
 }
 
-namespace {
-/// The fraction of a cell's stress the background leaves out under artificial_stress: exclude:
-/// the cell's artificial fraction when it and its 6 face neighbours are covered (interior of the
-/// artificial domain), else 0 (the cells at the body's surface keep their own stress, cancelled
-/// by the coupler). The coupler's couplingForceCells() applies the same rule
-/// (coupler/mifem_kernels.cpp, excludedFraction()).
-inline double excludedFraction(const double* a, long c, long sy, long sz) {
-  constexpr double kCovered = 1.0 - 1e-9;
-  const bool deep = a[c] >= kCovered && a[c - 1] >= kCovered && a[c + 1] >= kCovered &&
-                    a[c - sy] >= kCovered && a[c + sy] >= kCovered && a[c - sz] >= kCovered &&
-                    a[c + sz] >= kCovered;
-  return deep ? a[c] : 0.0;
-}
-}  // namespace
-
 CellState Solver::forceCellState() const {
   CellState cs = cellState();
   if (exclude_art_) {
@@ -1350,16 +1336,20 @@ void Solver::scaleArtificialStress() {
   double* __restrict ps      = p_scaled_.data();
   const int nv               = visc_.tensor ? 1 : 3;
   const long sy = L_.stride[1], sz = L_.stride[2];
+  const double* src[3];
+  double* dst[3];
+  for (int d = 0; d < nv; ++d) {
+    src[d] = visc_.tensor ? f_.mu.data() : f_.q[d].data();
+    dst[d] = visc_scaled_[d].data();
+  }
   for (int k = r.lo[2]; k < r.hi[2]; ++k) {
     for (int j = r.lo[1]; j < r.hi[1]; ++j) {
       const long b = L_.idx(r.lo[0], j, k), e = b + (r.hi[0] - r.lo[0]);
       for (long c = b; c < e; ++c) {
-        const double x = excludedFraction(a, c, sy, sz);
-        ps[c]          = (1.0 - x) * p[c];
-        for (int d = 0; d < nv; ++d) {
-          const double* __restrict src = visc_.tensor ? f_.mu.data() : f_.q[d].data();
-          visc_scaled_[d][c]           = (1.0 - x) * src[c];
-        }
+        const double nb[6] = {a[c - 1], a[c + 1], a[c - sy], a[c + sy], a[c - sz], a[c + sz]};
+        const double keep  = 1.0 - excludedArtificialFraction(a[c], nb, 6);
+        ps[c]              = keep * p[c];
+        for (int d = 0; d < nv; ++d) dst[d][c] = keep * src[d][c];
       }
     }
   }
