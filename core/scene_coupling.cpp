@@ -26,7 +26,7 @@ SpecPtr couplingSpec() {
           "force as DESIGN §3 writes it (cancel), or, in the covered cells whose 6 face "
           "neighbours are covered too, left out of the background's nodal forces, the coupler "
           "adding only the body's stress there (exclude: experimental, docs/stability.md)"),
-      opt("interface_velocity", oneOf({"relax", "pin"}), "relax",
+      opt("interface_velocity", oneOf({"relax", "pin"}), "pin",
           "background velocity at the body's surface: relaxed towards the body's by the direct "
           "forcing of every covered cell, a fixed fraction per step (relax; first order in time "
           "at best), or set to the body's after each background step on and inside the surface, "

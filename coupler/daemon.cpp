@@ -1039,7 +1039,15 @@ void Daemon::energyGuard() {
   for (const auto& t : totals_) mech = std::max(mech, t.bg_kinetic + t.body_kinetic + t.body_strain);
   const Totals& p = totals_.front();
   const Totals& b = totals_.back();
-  const double gain = b.energy() - p.energy() - inflow_energy_;
+  // The real-material totals conserve mass only as well as the deposit splits a covered cell
+  // into body and fluid (about 2e-7 relative on the kicked slab at rest): material the split
+  // gains or loses carries the background's specific energy, which is accounting, not energy
+  // created by the exchange. In water at rest (1e5 J/kg) that is 3e-9 J, as much as a 1 m/s
+  // kick's 4e-9 J, so the gain is counted at the start's mass (docs/stability.md, "Guards").
+  const double dm     = b.mass() - p.mass() - inflow_mass_;
+  const double e_spec = b.bg_mass > 0 ? (b.bg_kinetic + b.bg_internal) / b.bg_mass : 0.0;
+  const double split  = dm * e_spec;
+  const double gain   = b.energy() - p.energy() - inflow_energy_ - split;
   if (!(mech > 0) || !(gain > f * mech)) return;
   // where: the fastest node of the body
   long fast = -1;
@@ -1052,12 +1060,13 @@ void Daemon::energyGuard() {
   const double x[3] = {fast >= 0 ? body_.x[3 * fast] : 0.0, fast >= 0 ? body_.x[3 * fast + 1] : 0.0,
                        fast >= 0 ? body_.x[3 * fast + 2] : 0.0};
   fail(strf("energy guard: the coupled system gained %.4g J from t = %.6g to %.6g s, %.3g "
-            "times its largest mechanical energy %.4g J (limit coupling.guard_energy_growth = %g) "
+            "times its largest mechanical energy %.4g J (limit coupling.guard_energy_growth = %g; "
+            "net of %.3g J carried by the real-material mass balance's error) "
             "with no source: energy created by the exchange (unstable, or not conservative; "
             "beta = %.3g at start-up; docs/stability.md); fastest body node %ld at (%.6g, %.6g, "
             "%.6g) m, %.4g m/s, at "
             "step %ld",
-            gain, p.time, b.time, gain / mech, mech, f, beta_, fast, x[0], x[1], x[2], vmax,
+            gain, p.time, b.time, gain / mech, mech, f, split, beta_, fast, x[0], x[1], x[2], vmax,
             step_));
 }
 
@@ -1304,11 +1313,13 @@ void Daemon::coupledLoop() {
     h5_->attribute("/", "beta_mass_per_area", beta_m_);
     h5_->attribute("/", "beta_dt", beta_dt_);
   }
-  // measured onsets (docs/stability.md, kicked 1D slab in water, e18bd65): css 0.49, css-offset
-  // 0.44, css with coupling.stabilization: added-mass 1.96 (per-step beta, about 2/3 of this
-  // start-up value)
-  const double onset = added_mass_ ? 1.96 : offset_ ? 0.44 : 0.49;
-  if (beta_ > 2.0 || 0.67 * beta_ > onset) {
+  // measured onsets (docs/stability.md, kicked 1D slab in water; per-step beta, about 2/3 of this
+  // start-up value): pinned interface (1335232) css 1.77, css-offset 1.46, css with
+  // coupling.stabilization: added-mass 6.0; relaxed interface (e18bd65) 0.49, 0.44, 1.96
+  const bool pin = coupling_.interface_velocity == "pin";
+  const double onset = pin ? (added_mass_ ? 6.0 : offset_ ? 1.46 : 1.77)
+                           : (added_mass_ ? 1.96 : offset_ ? 0.44 : 0.49);
+  if (0.67 * beta_ > onset) {
     log::warn("stability number beta = Z_E dt / m = %.3g: past the measured onset of this scheme "
               "(about %.2g per step, docs/stability.md; DESIGN's estimate is 2): the explicit "
               "staggered exchange is expected to be unstable (added mass); lower "

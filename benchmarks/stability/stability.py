@@ -5,7 +5,8 @@ merged summary.json:
 
 * ``guard``      -- the run was stopped by a guard (a solver's or the daemon's): status failed.
 * ``energy``     -- the energy the coupled system created, max_t of E(t) - E(0) - inflow(t) (the daemon's
-                    totals of both domains, real material only) against the mechanical energy
+                    totals of both domains, real material only, net of the specific energy of
+                    the real-material split's mass error) against the mechanical energy
                     the run put in motion, W_ref = max_t (kinetic energy of the background +
                     kinetic and strain energy of the body).
 * ``sawtooth``   -- the step-to-step (Nyquist) oscillation of the wetted nodes' speed:
@@ -121,6 +122,15 @@ def judge(out: Path, case: str, family: str, scheme: str, stabilization: str, pa
             t = f["totals"]
             if "energy" in t and len(t["energy"]) >= 2:
                 e = t["energy"][()] - t["energy"][0] - t["inflow_energy"][()]
+                # net of the energy the real-material split's mass error carries (the daemon's
+                # energy guard does the same): mass the deposit's fractions gain or lose has the
+                # background's specific energy; in water at rest (1e5 J/kg) a relative mass
+                # error of 2e-7 is 3e-9 J, as much as the kick family's 4e-9 J kick
+                if "mass" in t and "background_mass" in t and "inflow_mass" in t:
+                    dm = t["mass"][()] - t["mass"][0] - t["inflow_mass"][()]
+                    mb = t["background_mass"][()]
+                    e_spec = np.where(mb > 0, t["background_energy"][()] / np.where(mb > 0, mb, 1), 0)
+                    e = e - dm * e_spec
                 mech = t["body_energy"][()] + (t["background_kinetic"][()]
                                                if "background_kinetic" in t else 0.0)
                 w_ref = float(np.max(mech))

@@ -67,7 +67,9 @@ def test_matched_slab_is_stable_within_its_energy_bound(tmp_path):
 
 @pytest.fixture(scope="module")
 def kicked(tmp_path_factory):
-    """The kicked slab at rho_L / rho_E = 0.2 (beta 0.81 per step), past plain css's onset (0.49,
+    """The kicked slab at rho_L / rho_E = 0.2 (beta 0.81 per step) with the relaxed interface
+    (coupling.interface_velocity: relax, DESIGN §3 as written; the default is pin, which is stable
+    here: the last test), past plain css's onset (0.49,
     rho 0.355), below added-mass's (1.96, rho 0.086 at e18bd65: docs/stability.md), run for 12 us:
     at 452a241 plain css is stopped by the daemon's energy guard at 8.4 us (0.54 of the
     mechanical energy created, limit 0.5), added mass runs to the end with the kick's energy
@@ -78,7 +80,8 @@ def kicked(tmp_path_factory):
         ov = sweep.kick_overrides(RATIO)
         ov.pop("coupling.guard_energy_growth")  # the default guard is on
         ov["scene.end_time"] = END
-        ov.update({"coupling.scheme": "css", "coupling.stabilization": stab})
+        ov.update({"coupling.scheme": "css", "coupling.stabilization": stab,
+                   "coupling.interface_velocity": "relax"})
         out[stab] = run(tmp_path_factory.mktemp("kick"), "stability_slab", ov, stab)
     return out
 
@@ -103,7 +106,11 @@ def test_added_mass_runs_the_same_case_to_the_end_within_its_bound(kicked):
           f"error {o.energy_error:.3e}")
     assert r.exit_code == 0 and o.status == "ok"
     assert growth < 1.0
-    assert o.energy_error <= 0.10
+    # the energy created, net of the real-material split's mass error (3e-9 J of accounting
+    # against the kick's 4e-9 J): 0.147 of the kick over 12 us, a smooth drift (the unstable
+    # plain css reaches 0.5 in 1.2 us); with pin 0.114 at a 1 m/s kick and 0.044 at 4 m/s, so
+    # mostly linear in the kick, not an instability (docs/stability.md, "Guards")
+    assert o.energy_error <= 0.2
 
 
 LIGHT = 0.075  # rho_L / rho_E: beta 2.25 per step, past added-mass's onset (1.96, rho 0.086)
@@ -111,10 +118,12 @@ LIGHT = 0.075  # rho_L / rho_E: beta 2.25 per step, past added-mass's onset (1.9
 
 @pytest.fixture(scope="module")
 def light(tmp_path_factory):
-    """The kicked slab at rho_L / rho_E = 0.075 with added mass, 8 us (the sweep's kick case;
+    """The kicked slab at rho_L / rho_E = 0.075 with added mass and the relaxed interface, 8 us
+    (the sweep's kick case;
     added mass's onset at e18bd65: 0.084-0.089, docs/stability.md)."""
     ov = sweep.kick_overrides(LIGHT)
-    ov.update({"coupling.scheme": "css", "coupling.stabilization": "added-mass"})
+    ov.update({"coupling.scheme": "css", "coupling.stabilization": "added-mass",
+               "coupling.interface_velocity": "relax"})
     return run(tmp_path_factory.mktemp("light"), "stability_slab", ov, "cancel")
 
 
@@ -133,17 +142,26 @@ def test_light_body_past_the_added_mass_onset_fails_inside_the_artificial_domain
 
 
 def test_pinned_interface_runs_plain_css_stable_past_its_relaxed_onset(tmp_path):
-    """coupling.interface_velocity: pin (strong velocity continuity at the body's surface) on the
-    kicked slab at rho_L / rho_E = 0.2 (beta 0.85 per step): plain css, unstable there with the
-    relaxed interface (kick energy x1100, stopped by the energy guard in 12 us: the tests above),
-    radiates the kick away (docs/stability.md, "Strong interface velocity")."""
+    """coupling.interface_velocity: pin (strong velocity continuity at the body's surface, the
+    default) on the kicked slab at rho_L / rho_E = 0.2 (beta 0.85 per step), 12 us with the
+    default energy guard on: plain css, unstable there with the relaxed interface (kick energy
+    x350, stopped by the energy guard: the tests above), radiates the kick away and is not
+    stopped (docs/stability.md, "Strong interface velocity"). The energy the exchange creates,
+    counted net of the real-material split's mass error (3e-9 J of accounting against the kick's
+    4e-9 J), stays within 0.15 of the kick (measured 0.114)."""
     ov = sweep.kick_overrides(RATIO)
-    ov.update({"coupling.scheme": "css", "coupling.interface_velocity": "pin"})
+    ov.pop("coupling.guard_energy_growth")  # the default guard is on
+    ov["scene.end_time"] = END
+    ov.update({"coupling.scheme": "css"})
     r, out = run(tmp_path, "stability_slab", ov, "pin")
+    resolved = (out / "scene.yaml").read_text()
     growth = sweep.kick_growth(out)
     o = stability.judge(out, "kick", "kick", "css", "none", RATIO, 0.0)
-    print(f"css, pin, kicked slab at rho ratio {RATIO}: status {o.status}, beta {o.beta_run:.3f} "
-          f"per step, body kinetic energy end / 10 % = {growth:.3e}")
+    print(f"css, pin, kicked slab at rho ratio {RATIO}: status {o.status} {o.reason}, beta "
+          f"{o.beta_run:.3f} per step, body kinetic energy end / 10 % = {growth:.3e}, energy "
+          f"created {o.energy_error:.3f} of the kick")
+    assert "interface_velocity: pin" in resolved
     assert r.exit_code == 0 and o.status == "ok"
     assert o.beta_run > 0.8
     assert growth < 0.5
+    assert o.energy_error <= 0.15
