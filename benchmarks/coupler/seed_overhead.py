@@ -1,0 +1,93 @@
+"""The coupling's share of the seed scene's wall time (issue 5: coupler compute + waiting <= 10 %
+of the loop), for one or more variants of the scene run alternately in the same script, so that
+every variant sees the same machine. Prints per variant and round the daemon's split per coupled
+step (euler, lagrange, coupler compute of which messages, waiting) and `timing.overhead_fraction`,
+then the best round of each and its ratio to the first variant (the baseline of this script).
+
+    python benchmarks/coupler/seed_overhead.py                       # pin (default) and relax
+    python benchmarks/coupler/seed_overhead.py --variant pin= --variant relax=coupling.interface_velocity=relax
+    python benchmarks/coupler/seed_overhead.py --rounds 3 --end 4e-6  # shorter runs
+
+A variant is NAME=KEY=VALUE[,KEY=VALUE...] (scene overrides; empty for the scene as it is). Wall
+numbers depend on the load: `uptime` is printed with every round.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+SCENE = REPO / "configs" / "shock_tube_impedance.yaml"
+
+
+def load() -> str:
+    try:
+        return Path("/proc/loadavg").read_text().split()[0]
+    except OSError:
+        return "?"
+
+
+def run(overrides: list[str], out: Path) -> dict:
+    cmd = [sys.executable, "-m", "celeris", "run", str(SCENE), "--quiet", "--out", str(out)]
+    for o in overrides:
+        cmd += ["--set", o]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    summary = json.loads((out / "summary.json").read_text())
+    if p.returncode != 0 or summary.get("status") != "ok":
+        raise SystemExit(f"run failed ({' '.join(overrides)}): {summary.get('reason', p.stderr[-400:])}")
+    return summary
+
+
+def parse_variant(text: str) -> tuple[str, list[str]]:
+    name, _, rest = text.partition("=")
+    return name, [kv for kv in rest.split(",") if kv]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variant", action="append", default=None,
+                    help="NAME=KEY=VALUE[,KEY=VALUE...] (repeatable; the first is the baseline)")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--end", type=float, default=None, help="scene.end_time override, s")
+    a = ap.parse_args()
+    variants = [parse_variant(v) for v in (a.variant or
+                                           ["pin=", "relax=coupling.interface_velocity=relax"])]
+    extra = [f"scene.end_time={a.end}"] if a.end else []
+    best: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="celeris-overhead-") as tmp:
+        for rnd in range(a.rounds):
+            for name, ov in variants:
+                s = run(ov + extra, Path(tmp) / f"{name}_{rnd}")
+                t = s["timing"]["coupler"]
+                n = max(int(s["steps"]), 1)
+                row = {"steps": n, "overhead": t["overhead_fraction"],
+                       "euler_ms": 1e3 * t["euler_s"] / n, "lagrange_ms": 1e3 * t["lagrange_s"] / n,
+                       "coupler_ms": 1e3 * t["coupler_s"] / n,
+                       "messages_ms": 1e3 * t["coupler_messages_s"] / n,
+                       "wait_ms": 1e3 * t["wait_s"] / n}
+                print(f"round {rnd + 1} {name:>12}: load {load()}, {n} steps, per step euler "
+                      f"{row['euler_ms']:.2f} ms, lagrange {row['lagrange_ms']:.2f}, coupler "
+                      f"{row['coupler_ms']:.2f} (messages {row['messages_ms']:.2f}), waiting "
+                      f"{row['wait_ms']:.2f}: overhead {100 * row['overhead']:.1f} %", flush=True)
+                cost = row["coupler_ms"] + row["wait_ms"]
+                if name not in best or cost < best[name]["coupler_ms"] + best[name]["wait_ms"]:
+                    best[name] = row
+    base = variants[0][0]
+    b0 = best[base]["coupler_ms"] + best[base]["wait_ms"]
+    print("best round of each (least coupler + waiting per step):")
+    for name, _ in variants:
+        r = best[name]
+        c = r["coupler_ms"] + r["wait_ms"]
+        print(f"  {name:>12}: coupler + waiting {c:.2f} ms per step ({c / b0:.2f} x {base}), "
+              f"euler {r['euler_ms']:.2f} ms, overhead {100 * r['overhead']:.1f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
