@@ -108,8 +108,8 @@ def test_added_mass_runs_the_same_case_to_the_end_within_its_bound(kicked):
     assert growth < 1.0
     # the energy created, net of the real-material split's mass error (3e-9 J of accounting
     # against the kick's 4e-9 J): 0.147 of the kick over 12 us, a smooth drift (the unstable
-    # plain css reaches 0.5 in 1.2 us); with pin 0.114 at a 1 m/s kick and 0.044 at 4 m/s, so
-    # mostly linear in the kick, not an instability (docs/stability.md, "Guards")
+    # plain css reaches 0.5 in 1.2 us); with pin 0.114 at a 1 m/s kick and 0.044 at 4 m/s
+    # (docs/stability.md, "Guards")
     assert o.energy_error <= 0.2
 
 
