@@ -1313,12 +1313,14 @@ void Daemon::coupledLoop() {
     h5_->attribute("/", "beta_mass_per_area", beta_m_);
     h5_->attribute("/", "beta_dt", beta_dt_);
   }
-  // measured onsets (docs/stability.md, kicked 1D slab in water; per-step beta, about 2/3 of this
-  // start-up value): pinned interface (1335232) css 1.77, css-offset 1.46, css with
-  // coupling.stabilization: added-mass 6.0; relaxed interface (e18bd65) 0.49, 0.44, 1.96
+  // measured onsets in per-step beta (about 2/3 of this start-up value; docs/stability.md, the
+  // lower of the kicked slab's bisection and the shocked slab's last stable / first unstable
+  // density): pinned interface css 0.69 (shock; kick 1.77), css-offset 1.19 (shock; kick 1.46),
+  // css with coupling.stabilization: added-mass 6.0 (kick; the shock family stable throughout);
+  // relaxed interface 0.44 (shock; kick 0.49), 0.44 (kick), 1.19 (shock; kick 1.96)
   const bool pin = coupling_.interface_velocity == "pin";
-  const double onset = pin ? (added_mass_ ? 6.0 : offset_ ? 1.46 : 1.77)
-                           : (added_mass_ ? 1.96 : offset_ ? 0.44 : 0.49);
+  const double onset = pin ? (added_mass_ ? 6.0 : offset_ ? 1.19 : 0.69)
+                           : (added_mass_ ? 1.19 : 0.44);
   if (0.67 * beta_ > onset) {
     log::warn("stability number beta = Z_E dt / m = %.3g: past the measured onset of this scheme "
               "(about %.2g per step, docs/stability.md; DESIGN's estimate is 2): the explicit "
