@@ -165,3 +165,23 @@ def test_pinned_interface_runs_plain_css_stable_past_its_relaxed_onset(tmp_path)
     assert o.beta_run > 0.8
     assert growth < 0.5
     assert o.energy_error <= 0.15
+
+
+@pytest.mark.parametrize("ratio, scheme, warned", [(0.2, "css", True), (0.2, "css-offset", False),
+                                                   (1.0, "css", False)])
+def test_daemon_warns_past_the_measured_onset_of_its_interface_and_scheme(tmp_path, ratio, scheme,
+                                                                          warned):
+    """The start-up beta (0.25 rho_E / rho_L here, in closed form) against the measured per-step
+    onsets of the default pinned interface (docs/stability.md: css 0.69, the shocked slab's last
+    stable 0.56 / first unstable 0.84; css-offset 1.19): the shocked slab at rho_L / rho_E = 0.2
+    (beta 1.25, 0.84 per step) is past css's and not past css-offset's; at 1 neither."""
+    ov = {"lagrange.materials.slab.density": 1000.0 * ratio,
+          "lagrange.materials.slab.youngs_modulus": sweep.WATER_E_PER_RHO * 1000.0 * ratio,
+          "coupling.scheme": scheme, "scene.end_time": 2e-7}
+    r, out = run(tmp_path, "stability_slab", ov, f"{scheme}_{ratio:g}")
+    line = next(l for l in (out / "log" / "coupler.log").read_text().splitlines()
+                if "stability number beta" in l)
+    print(line)
+    assert r.exit_code == 0
+    assert f"beta = Z_E dt / m = {0.25 / ratio:.3g}" in line
+    assert ("WARN" in line and "past the measured onset" in line) == warned
