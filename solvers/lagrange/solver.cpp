@@ -131,6 +131,30 @@ inline double ddot6(const double* a, const double* b) noexcept {
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + 2.0 * (a[3] * b[3] + a[4] * b[4] + a[5] * b[5]);
 }
 
+/// The deviatoric work per unit volume of a step of the Mie-Grueneisen + J2 model, for its
+/// energy predictor E*: the mean over the step of the old deviator of `s_rot` and its elastic
+/// trial by the strain increment `de` (trace `tr_de`) returned to the yield surface (zero when
+/// damaged), contracted with de. The plastic strain is not advanced (the material update does).
+inline double deviatoricStepWork(const MaterialParams& mat, double yield0, const double* s_rot,
+                                 const double* de, double tr_de, bool damaged, double ep) noexcept {
+  const double mean = (s_rot[0] + s_rot[1] + s_rot[2]) / 3.0;
+  const double dev_old[6] = {s_rot[0] - mean, s_rot[1] - mean, s_rot[2] - mean,
+                             s_rot[3], s_rot[4], s_rot[5]};
+  double tmp[6] = {dev_old[0], dev_old[1], dev_old[2], dev_old[3], dev_old[4], dev_old[5]};
+  const double t3 = tr_de / 3.0, two_mu = 2.0 * mat.mu;
+  tmp[0] += two_mu * (de[0] - t3), tmp[1] += two_mu * (de[1] - t3);
+  tmp[2] += two_mu * (de[2] - t3), tmp[3] += two_mu * de[3];
+  tmp[4] += two_mu * de[4], tmp[5] += two_mu * de[5];
+  if (damaged) {
+    for (double& d : tmp) d = 0;
+  } else {
+    radialReturn(mat, yield0, 1.0, tmp, ep);
+  }
+  double sum[6];
+  for (int i = 0; i < 6; ++i) sum[i] = 0.5 * (dev_old[i] + tmp[i]);
+  return ddot6(sum, de);
+}
+
 }  // namespace
 
 // --- construction ------------------------------------------------------------------------------
@@ -897,24 +921,7 @@ void Solver::onePointBlock(BlockState& b, double dt, PassTotals& totals) {
       if constexpr (M == Model::MieGruneisenJ2) {
         // E* = E^n - q dv - p^n dv / 2 + deviatoric work (added after the return below).
         e_star = energy[e] - 0.5 * (qv[e] + q) * dv + 0.5 * (s_rot[0] + s_rot[1] + s_rot[2]) / 3.0 * dv;
-        const double mean = (s_rot[0] + s_rot[1] + s_rot[2]) / 3.0;
-        double dev_old[6] = {s_rot[0] - mean, s_rot[1] - mean, s_rot[2] - mean,
-                             s_rot[3], s_rot[4], s_rot[5]};
-        // Deviatoric update first to get its work.
-        double tmp[6] = {dev_old[0], dev_old[1], dev_old[2], dev_old[3], dev_old[4], dev_old[5]};
-        double ep_tmp = ep;
-        const double t3 = trD * dt / 3.0, two_mu = 2.0 * mat.mu;
-        tmp[0] += two_mu * (de[0] - t3), tmp[1] += two_mu * (de[1] - t3);
-        tmp[2] += two_mu * (de[2] - t3), tmp[3] += two_mu * de[3];
-        tmp[4] += two_mu * de[4], tmp[5] += two_mu * de[5];
-        if (damaged) {
-          for (double& d : tmp) d = 0;
-        } else {
-          radialReturn(mat, yield0, 1.0, tmp, ep_tmp);
-        }
-        double sum[6];
-        for (int i = 0; i < 6; ++i) sum[i] = 0.5 * (dev_old[i] + tmp[i]);
-        e_star += vmid * ddot6(sum, de);
+        e_star += vmid * deviatoricStepWork(mat, yield0, s_rot, de, trD * dt, damaged, ep);
       }
       double secant = 1.0;
       materialUpdate<M>(mat, s, de, rate, rho, ep, yield0, e_star, vol0[e], dv, e_new, damaged,
@@ -1129,24 +1136,8 @@ void Solver::bbarBlock(BlockState& b, double dt, PassTotals& totals) {
         double e_star = 0, e_new = 0;
         if constexpr (M == Model::MieGruneisenJ2) {
           const double mean = (s_rot[0] + s_rot[1] + s_rot[2]) / 3.0;
-          double dev_old[6] = {s_rot[0] - mean, s_rot[1] - mean, s_rot[2] - mean,
-                               s_rot[3], s_rot[4], s_rot[5]};
-          double tmp[6];
-          for (int i = 0; i < 6; ++i) tmp[i] = dev_old[i];
-          double ep_tmp = ep;
-          const double t3 = trbar * dt / 3.0, two_mu = 2.0 * mat.mu;
-          tmp[0] += two_mu * (de[0] - t3), tmp[1] += two_mu * (de[1] - t3);
-          tmp[2] += two_mu * (de[2] - t3), tmp[3] += two_mu * de[3];
-          tmp[4] += two_mu * de[4], tmp[5] += two_mu * de[5];
-          if (damaged) {
-            for (double& d : tmp) d = 0;
-          } else {
-            radialReturn(mat, yield0, 1.0, tmp, ep_tmp);
-          }
-          double sum[6];
-          for (int i = 0; i < 6; ++i) sum[i] = 0.5 * (dev_old[i] + tmp[i]);
           e_star = share * (elem_energy_[e] - 0.5 * (q_[e] + q) * dv) + 0.5 * mean * share * dv +
-                   Jm[q8] * ddot6(sum, de);
+                   Jm[q8] * deviatoricStepWork(mat, yield0, s_rot, de, trbar * dt, damaged, ep);
         }
         double secant = 1.0;
         materialUpdate<M>(mat, s, de, rate, rho, ep, yield0, e_star, share * volume0_[e],
