@@ -15,6 +15,19 @@ one body element per background cell, the body's faces on grid nodes), linearise
   change (rho_L - rho_E) dx shared by the cell's nodes;
 * optional added-mass stabilisation (coupler/stabilization.cpp): the body's wetted node sees
   the traction's response to its own velocity change implicitly, dv = dt/(m + m_a) F + ...
+* optional strong interface velocity (`interface_velocity="pin"`, coupling.interface_velocity:
+  pin; coupler/mifem_kernels.cpp interfaceVelocity, solvers/euler coupling_hook (a')): every
+  background node on or inside the body (here the wetted nodes and the covered interior nodes,
+  which coincide with the body's nodes) gets a weight w (1 there; `pin_face_weight` lets the
+  wetted nodes' weight be < 1, the ramp of a face moved just off its node) and the body's
+  velocity at the force's time level as target; after the background's velocity update
+  v <- v + w (v_target - v), before the corrector; each node's share of the cells' inertial
+  term is multiplied by its w (the stress and mass terms are not). Target level: css the new
+  body velocity v^{n+1/2} (the background goes to t^{n+1}); css-offset v^{n-1/2} +
+  `offset_shift` dt a^{n-1} (the daemon's is offset_shift = 1, i.e. t^{n+1/2}, the background's
+  new level; the model's default 0.5, t^n, is what the relaxed-interface numbers of
+  docs/stability.md were computed with). The same shift moves the momentum P of the inertial
+  term, as in the daemon (P = M (v + v_shift a)).
 
 The one-step map is linear; its spectral radius rho(beta) > 1 means unstable.
 """
@@ -28,7 +41,8 @@ class Model:
     def __init__(self, beta: float, *, courant_e: float = 0.25, courant_l: float = 0.25,
                  n_fluid: int = 40, n_body: int = 10, scheme: str = "css",
                  stabilization: str = "none", extrapolate: bool = True, factor: float = 1.0,
-                 q_euler: float = 0.0, q_body: float = 0.0):
+                 q_euler: float = 0.0, q_body: float = 0.0, interface_velocity: str = "relax",
+                 pin_face_weight: float = 1.0, offset_shift: float = 0.5):
         # units: rho_E = c_E = dx = 1, dt = courant_e
         self.dt = courant_e
         self.rho_e, self.c_e = 1.0, 1.0
@@ -44,6 +58,10 @@ class Model:
         # linearised artificial viscosities (acting in compression and expansion alike):
         # background q = -q_euler rho c dx div v, body q = -q_body rho_L c_L h eps_dot
         self.q_e, self.q_b = q_euler, q_body
+        if interface_velocity not in ("relax", "pin"):
+            raise ValueError(f"interface_velocity {interface_velocity!r}: relax or pin")
+        self.pinned = interface_velocity == "pin"
+        self.offset_shift = offset_shift
         # background cells: nf real | nb covered | nf real; nodes 0 .. nc
         self.nc = 2 * n_fluid + n_body
         self.first = n_fluid              # first covered cell
@@ -60,6 +78,12 @@ class Model:
         self.il_a = o + 2 * nbn + n_body + np.arange(nbn)  # a^{n-1}
         self.il_f = o + 3 * nbn + n_body + np.arange(nbn)  # offset: the previous traction
         self.n = o + 4 * nbn + n_body
+        # pin: the nodes' weights (0 off the body) and the last target (set by coupling_force)
+        self.w_pin = np.zeros(self.nc + 1)
+        if self.pinned:
+            self.w_pin[self.first:self.last + 2] = 1.0
+            self.w_pin[self.first] = self.w_pin[self.last + 1] = pin_face_weight
+        self._target = None  # (CoupledStep of piston_convergence.py has its own pin)
 
     # --- pieces --------------------------------------------------------------------------------
     def traction(self, p):
@@ -116,11 +140,17 @@ class Model:
         M = np.full(self.nc + 1, self.rho_e)
         M[0] = M[-1] = 0.5 * self.rho_e
         v1 = ve + dt * (f + F) / (M + dM)
+        if self.pinned and self._target is not None:
+            # coupling_hook (a'): v <- v + w (v_target - v) at the body's nodes
+            w = self.w_pin[self.first:self.last + 2]
+            seg = v1[self.first:self.last + 2]
+            v1[self.first:self.last + 2] = seg + w * (self._target - seg)
         v1[0] = v1[-1] = 0.0  # closed ends
         p1 = p - k * dt * 0.5 * ((ve[1:] + v1[1:]) - (ve[:-1] + v1[:-1]))
         return v1, p1
 
     def coupling_force(self, ve, p, vl, al, sl, dt):
+        self._target = vl  # the body's velocity at the force's level (pin's target)
         F = np.zeros(self.nc + 1)
         dM = np.zeros(self.nc + 1)
         for e in range(self.nb):
@@ -131,8 +161,9 @@ class Model:
             aa = 0.5 * (al[e] + al[e + 1])
             inertia = 0.5 * ((P - va * Mc) / dt - Mc * aa)
             ds = -p[c] - sl[e]   # sigma^A - sigma^L (sigma = -p in the background)
-            F[c] += inertia - ds      # grad N of the left node is -1
-            F[c + 1] += inertia + ds
+            w0, w1 = (self.w_pin[c], self.w_pin[c + 1]) if self.pinned else (1.0, 1.0)
+            F[c] += w0 * inertia - ds      # grad N of the left node is -1
+            F[c + 1] += w1 * inertia + ds
             dM[c] += 0.5 * (Mc - self.rho_e)
             dM[c + 1] += 0.5 * (Mc - self.rho_e)
         return F, dM
@@ -152,9 +183,10 @@ class Model:
             f_keep = f
         else:
             # css-offset: background t^{n-1/2} -> t^{n+1/2} driven by the body at t^n
-            # (velocity v^{n-1/2} + dt/2 a^{n-1}), then the traction at t^{n+1/2}, body n->n+1
-            # loaded by the mean of the two half-step tractions
-            vbody_n = v + 0.5 * dt * a
+            # (velocity v^{n-1/2} + offset_shift dt a^{n-1}; 0.5: t^n, the daemon's 1: t^{n+1/2}),
+            # then the traction at t^{n+1/2}, body n->n+1 loaded by the mean of the two
+            # half-step tractions
+            vbody_n = v + self.offset_shift * dt * a
             F, dM = self.coupling_force(ve, pq, vbody_n, a, self.body_stress(s, v), dt)
             ve1, p1 = self.euler_step(ve, p, dt, F, dM)
             f_half = self.traction(p1 + self.euler_q(ve1))
