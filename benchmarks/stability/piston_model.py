@@ -30,6 +30,13 @@ one body element per background cell, the body's faces on grid nodes), linearise
   term, as in the daemon (P = M (v + v_shift a)).
 
 The one-step map is linear; its spectral radius rho(beta) > 1 means unstable.
+
+`viscosity="switch"` or `"coded"` makes the step nonlinear (no matrix; use kick_peak /
+kick_onset, a time-domain kick like the sweep's kick family): "switch" applies the linear terms
+in compression only (the solvers' switch), "coded" the viscosities as the solvers code them in
+1D: compression only, the quadratic terms (background rho (c2 |dv| + c1 c) |dv| with c2 = 1,
+body rho_L (q2^2 |dv| + q1 c_L) |dv| with q2 = 1.2), the background's floor (no viscosity while
+|dv| <= 1e-4 c, solvers/euler/kernels.cpp) and its Christensen limiter.
 """
 
 from __future__ import annotations
@@ -42,7 +49,8 @@ class Model:
                  n_fluid: int = 40, n_body: int = 10, scheme: str = "css",
                  stabilization: str = "none", extrapolate: bool = True, factor: float = 1.0,
                  q_euler: float = 0.0, q_body: float = 0.0, interface_velocity: str = "relax",
-                 pin_face_weight: float = 1.0, offset_shift: float = 0.5):
+                 pin_face_weight: float = 1.0, offset_shift: float = 0.5,
+                 viscosity: str = "linear"):
         # units: rho_E = c_E = dx = 1, dt = courant_e
         self.dt = courant_e
         self.rho_e, self.c_e = 1.0, 1.0
@@ -58,6 +66,9 @@ class Model:
         # linearised artificial viscosities (acting in compression and expansion alike):
         # background q = -q_euler rho c dx div v, body q = -q_body rho_L c_L h eps_dot
         self.q_e, self.q_b = q_euler, q_body
+        if viscosity not in ("linear", "switch", "coded"):
+            raise ValueError(f"viscosity {viscosity!r}: linear, switch or coded")
+        self.viscosity = viscosity
         if interface_velocity not in ("relax", "pin"):
             raise ValueError(f"interface_velocity {interface_velocity!r}: relax or pin")
         self.pinned = interface_velocity == "pin"
@@ -125,10 +136,28 @@ class Model:
 
     def body_stress(self, s, v):
         """Element stress the forces see: elastic plus the bulk viscosity of the strain rate."""
-        return s + self.q_b * self.rho_l * self.c_l * (v[1:] - v[:-1])
+        dv = v[1:] - v[:-1]
+        if self.viscosity == "linear":
+            return s + self.q_b * self.rho_l * self.c_l * dv
+        coef = self.q_b * self.c_l + (1.44 * np.abs(dv) if self.viscosity == "coded" else 0.0)
+        return s + np.where(dv < 0, self.rho_l * coef * dv, 0.0)
 
     def euler_q(self, ve):
-        return -self.q_e * self.rho_e * self.c_e * (ve[1:] - ve[:-1])
+        dv = ve[1:] - ve[:-1]
+        if self.viscosity == "linear":
+            return -self.q_e * self.rho_e * self.c_e * dv
+        if self.viscosity == "switch":
+            return np.where(dv < 0, -self.q_e * self.rho_e * self.c_e * dv, 0.0)
+        comp = dv < -1e-4 * self.c_e  # the floor of kernels.cpp (kNoise)
+        th = np.r_[dv[0], dv, dv[-1]]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            it = np.where(comp, 1.0 / np.where(comp, dv, 1.0), 0.0)
+            rl, rr = np.clip(th[:-2] * it, -2, 2), np.clip(th[2:] * it, -2, 2)
+        psi = np.maximum(0.0, np.minimum(np.minimum(0.5 * (rl + rr), 1.0),
+                                         2.0 * np.minimum(rl, rr)))
+        keep = np.where(psi < 1, 1 - psi, 0.0)
+        coef = self.q_e * self.c_e + 1.0 * np.abs(dv)
+        return np.where(comp, -keep * self.rho_e * coef * dv, 0.0)
 
     def euler_step(self, ve, p, dt, F, dM):
         k = self.rho_e * self.c_e ** 2
@@ -198,6 +227,8 @@ class Model:
         return out
 
     def matrix(self) -> np.ndarray:
+        if self.viscosity != "linear":
+            raise ValueError("the step is nonlinear with this viscosity: use kick_peak")
         A = np.zeros((self.n, self.n))
         eye = np.eye(self.n)
         for j in range(self.n):
@@ -232,6 +263,52 @@ def critical_beta(lo: float = 0.02, hi: float = 20.0, tol: float = 1e-3, **kw) -
         else:
             lo = mid
     return float(np.sqrt(lo * hi))
+
+
+def kick_peak(beta: float, v0: float = 1.0 / 1414.2, steps: int = 680, **kw) -> float:
+    """The sweep's kick in the model: the body given v0 (units of c_E; 1 m/s in water by
+    default) in a fluid at rest, on the kick scene's grid (80 fluid cells, 40 body elements, 80
+    fluid cells, closed ends), for `steps` steps (8 us at C = 0.169). Returns the energy bound's
+    number: the body's largest kinetic energy after 10 % of the steps over its initial one (> 1:
+    energy created, unstable)."""
+    kw = {"n_fluid": 80, "n_body": 40, **kw}
+    m = Model(beta, **kw)
+    xs = np.zeros(m.n)
+    xs[m.il_v] = v0
+    mass = np.full(m.nb + 1, m.rho_l)
+    mass[0] = mass[-1] = 0.5 * m.rho_l
+    ke0 = 0.5 * np.sum(mass * v0 ** 2)
+    peak = 0.0
+    for n in range(steps):
+        xs = m.step(xs)
+        ke = 0.5 * np.sum(mass * xs[m.il_v] ** 2)
+        if not np.isfinite(ke) or ke > 1e6 * ke0:
+            return float("inf")
+        if n + 1 >= steps // 10:
+            peak = max(peak, ke)
+    return float(peak / ke0)
+
+
+def kick_onset(lo: float = 0.05, hi: float = 20.0, iters: int = 10, **kw) -> float:
+    """Smallest beta whose kick_peak exceeds 1 (geometric scan of 16 points, then bisection),
+    lo if lo is unstable, nan if nothing up to hi is."""
+    prev = None
+    for b in np.geomspace(lo, hi, 16):
+        if kick_peak(b, **kw) > 1.0:
+            break
+        prev = b
+    else:
+        return float("nan")
+    if prev is None:
+        return lo
+    a, z = prev, b
+    for _ in range(iters):
+        mid = np.sqrt(a * z)
+        if kick_peak(mid, **kw) > 1.0:
+            z = mid
+        else:
+            a = mid
+    return float(np.sqrt(a * z))
 
 
 if __name__ == "__main__":

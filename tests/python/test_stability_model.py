@@ -4,9 +4,9 @@ measured onsets of the kick family (docs/stability.md, "Linear model with a pinn
 Independent references: the measured brackets are data from real coupled runs, committed as CSV
 (docs/img/stability_onset.csv, docs/img/stability_pin_onset.csv: the sweep's bisections;
 docs/img/stability_onset_energy_bound.csv: the bisection with the energy bound). The model is an
-eigenvalue problem of the code's discrete operators; it never sees those numbers. "Within 20 %" is checked as: the model's one-step map is
-stable at 0.8 times the measured onset and unstable at 1.2 times it (two spectral radii per
-scheme, no bisection: about a second).
+eigenvalue problem (or a time-domain kick) of the code's discrete operators; it never sees those
+numbers. "Within 20 %" is checked as: the model is stable at 0.8 times the measured onset and
+unstable at 1.2 times it (two spectral radii or two kicks per case, no bisection: seconds).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "benchmarks" / "stability"))
-from piston_model import Model  # noqa: E402
+from piston_model import Model, kick_peak  # noqa: E402
 
 C = 0.165  # running Courant number of the kick family (beta_run rho_L / rho_E = 0.169)
 VISC = {"q_euler": 0.2, "q_body": 0.06}  # the solvers' linear coefficients, linearised
@@ -46,18 +46,44 @@ def test_pinned_css_offset_onset_within_20_percent_of_the_sweeps_bisection():
     assert_onset_within(onset, scheme="css-offset", interface_velocity="pin", offset_shift=1.0)
 
 
-def test_pinned_css_onset_within_20_percent_of_the_energy_bound_bisection():
+def energy_bound_onset(interface_velocity: str, scheme: str) -> float:
     (m,) = [r for r in rows("stability_onset_energy_bound.csv")
-            if r["interface_velocity"] == "pin" and r["scheme"] == "css" and not r["override"]
-            and r["kick_m_s"] == "1"]
-    onset = float(m["beta_onset"])  # 3.80 (the sweep's 1.77 is an artefact of its criterion)
-    assert_onset_within(onset, scheme="css", interface_velocity="pin")
+            if r["interface_velocity"] == interface_velocity and r["scheme"] == scheme
+            and r["kick_m_s"] == "1" and not r["override"]]
+    return float(m["beta_onset"])
+
+
+CODED = {"css": {"scheme": "css"}, "css-offset": {"scheme": "css-offset", "offset_shift": 1.0}}
+
+
+@pytest.mark.parametrize("iv", ["relax", "pin"])
+@pytest.mark.parametrize("scheme", ["css", "css-offset"])
+def test_kick_with_the_coded_viscosities_onset_within_20_percent(iv, scheme):
+    """The sweep's kick in the model with the viscosities as coded (compression only, quadratic
+    terms, floor, limiter), judged by the same energy bound as the measured bisection."""
+    onset = energy_bound_onset(iv, scheme)  # relax 0.467 / 0.418, pin 3.80 / 1.41
+    kw = {**CODED[scheme], "interface_velocity": iv, "viscosity": "coded",
+          "courant_e": C, "courant_l": C, **VISC}
+    assert kick_peak(0.8 * onset, **kw) <= 1.0
+    assert kick_peak(1.2 * onset, **kw) > 1.0
+
+
+def test_compression_only_viscosity_puts_css_offset_below_css_as_the_runs_do():
+    """Measured: css-offset's onset below css's (0.418 < 0.467); the model with the linearised
+    viscosity has it the other way (0.73 / 1.04 > 0.57), the switch restores the measured order."""
+    assert energy_bound_onset("relax", "css-offset") < energy_bound_onset("relax", "css")
+    kw = {"viscosity": "switch", "courant_e": C, "courant_l": C, **VISC}
+    beta = 0.55  # between the model's onsets with the switch (css-offset 0.51, css 0.60)
+    assert kick_peak(beta, **CODED["css"], **kw) <= 1.0
+    assert kick_peak(beta, **CODED["css-offset"], **kw) > 1.0
+    # the linearised viscosity (both signs): the other order, css unstable where css-offset is not
+    assert radius(0.65, **CODED["css-offset"]) <= 1 + 1e-9 < radius(0.65, scheme="css")
 
 
 def test_pinned_added_mass_has_no_onset_where_the_runs_have_none():
     (m,) = [r for r in rows("stability_onset_energy_bound.csv")
             if r["interface_velocity"] == "pin" and r["scheme"] == "css+added-mass"]
-    beta = float(m["beta_stable"])  # 42: the lightest stable run, rho_L / rho_E = 0.004
+    beta = float(m["beta_stable"])  # 169: the lightest stable run, rho_L / rho_E = 0.001
     assert radius(beta, scheme="css", stabilization="added-mass",
                   interface_velocity="pin") <= 1 + 1e-9
 
