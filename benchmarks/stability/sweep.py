@@ -10,8 +10,10 @@ stabilisation (coupling.stabilization: added-mass). Families:
   pressure   an aluminium slab in air, pressure ratios 10 .. 1e5 across the initial jump
   vacuum     an aluminium slab at 200 m/s into a near-vacuum gas (1e-2 .. 1e-6 kg/m^3)
   kick       the onset family: a slab of density rho_L given 1 m/s in water at rest; the
-             measured onset (bisection in rho_L / rho_E) is where the kinetic energy of the
-             body stops decaying (the radiated waves carry it away in a stable run)
+             measured onset (bisection in rho_L / rho_E) is where the body's kinetic energy
+             after 10 % of the run first exceeds the kick's (in a stable run the radiated waves
+             carry it away; the whole closed system was given only the kick), with beta the
+             median per-step beta of the first 5 % of the steps
 
     python benchmarks/stability/sweep.py [--family F ...] [--out DIR] [--bisect]
                                          [--set KEY=VALUE ...] [--schemes css,css+added-mass]
@@ -118,6 +120,22 @@ FAMILIES = {"density": density_cases, "plate": plate_cases, "stiff": stiff_cases
 
 
 # --- running and judging -----------------------------------------------------------------------
+def kick_peak(out: Path) -> tuple[float, float]:
+    """The kick family's energy bound (docs/stability.md, "Linear model with a pinned interface"):
+    the body's largest kinetic energy after 10 % of the run over its initial one (> 1: the body
+    holds more than the closed system was given, energy created: unstable), and the median
+    per-step beta of the first 5 % of the steps (before a growing mode shrinks the step)."""
+    import h5py
+    with h5py.File(out / "coupler.h5", "r") as f:
+        ke = f["steps"]["body_kinetic"][()]
+        beta = f["steps"]["beta"][()] if "beta" in f["steps"] else np.array([])
+    if len(ke) < 10 or not ke[0] > 0:
+        return float("inf"), float("nan")
+    peak = float(np.max(ke[len(ke) // 10:]) / ke[0])
+    early = float(np.median(beta[:max(1, len(beta) // 20)])) if len(beta) else float("nan")
+    return peak, early
+
+
 def kick_growth(out: Path) -> float:
     """Body kinetic energy at the end over its value at 10 % of the run (< 1: the kick decays)."""
     import h5py
@@ -139,11 +157,13 @@ def run_case(out_root: Path, case: str, family: str, param: float, base: str, ov
     wall = time.monotonic() - t0
     o = stability.judge(out, case, family, scheme, stab, param, wall)
     if family == "kick":
-        g = kick_growth(out) if (out / "coupler.h5").exists() else float("inf")
-        o.extra["kick_growth"] = g
-        if o.status == "ok":  # the kick's criterion: the body's energy decays
-            o.stable = g < 1.0
-            o.criterion = "" if o.stable else "kick-growth"
+        has = (out / "coupler.h5").exists()
+        o.extra["kick_growth"] = kick_growth(out) if has else float("inf")
+        peak, early = kick_peak(out) if has else (float("inf"), float("nan"))
+        o.extra["kick_peak"], o.extra["beta_early"] = peak, early
+        if o.status == "ok":  # the kick's criterion: the body never holds more than the kick
+            o.stable = peak <= 1.0
+            o.criterion = "" if o.stable else "kick-energy"
     return o
 
 
@@ -158,8 +178,9 @@ def bisect_onset(out_root: Path, scheme: str, stab: str, lo: float = 0.05, hi: f
         rows.append(o)
         print(f"  bisect {scheme_label(scheme, stab)}: rho ratio {r:.4g} beta_run "
               f"{o.beta_run:.3f} -> {'stable' if o.stable else 'UNSTABLE'} "
-              f"(growth {o.extra.get('kick_growth', float('nan')):.3g})", flush=True)
-        return o.stable, o.beta_run
+              f"(peak {o.extra.get('kick_peak', float('nan')):.3g}, beta of the first 5 % "
+              f"{o.extra.get('beta_early', float('nan')):.3f})", flush=True)
+        return o.stable, o.extra.get("beta_early", o.beta_run)
 
     s_lo, b_lo = stable(lo)
     s_hi, b_hi = stable(hi)
@@ -271,12 +292,11 @@ def main(argv=None) -> int:
                       f"saw {o.sawtooth:8.3g} {o.reason[:90]}", flush=True)
     if rows:
         with open(out / "stability.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(rows[0].row().keys()) + ["energy_loss",
-                                                                              "kick_growth"])
+            extra = ["energy_loss", "kick_growth", "kick_peak", "beta_early"]
+            w = csv.DictWriter(f, fieldnames=list(rows[0].row().keys()) + extra)
             w.writeheader()
             for r in rows:
-                w.writerow({**r.row(), "energy_loss": r.extra.get("energy_loss", ""),
-                            "kick_growth": r.extra.get("kick_growth", "")})
+                w.writerow({**r.row(), **{k: r.extra.get(k, "") for k in extra}})
         draw_map(rows, out / "stability_map.png")
     if a.bisect:
         onsets = [bisect_onset(out, s, t, lo=a.bisect_lo) for s, t in SCHEMES]
