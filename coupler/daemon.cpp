@@ -1314,13 +1314,14 @@ void Daemon::coupledLoop() {
     h5_->attribute("/", "beta_dt", beta_dt_);
   }
   // measured onsets in per-step beta (about 2/3 of this start-up value; docs/stability.md, the
-  // lower of the kicked slab's bisection and the shocked slab's last stable / first unstable
-  // density): pinned interface css 0.69 (shock; kick 1.77), css-offset 1.19 (shock; kick 1.46),
-  // css with coupling.stabilization: added-mass 6.0 (kick; the shock family stable throughout);
-  // relaxed interface 0.44 (shock; kick 0.49), 0.44 (kick), 1.19 (shock; kick 1.96)
+  // lower of the kicked slab's bisection by the energy bound and the shocked slab's last stable /
+  // first unstable density): pinned interface css 0.69 (shock; kick 3.80), css-offset 1.19
+  // (shock; kick 1.41), css with coupling.stabilization: added-mass none (both families stable
+  // down to rho_L / rho_E = 0.001, beta 169 per step, the largest measured); relaxed interface
+  // 0.44 (shock; kick 0.47), 0.42 (kick), 1.19 (shock; kick 1.95)
   const bool pin = coupling_.interface_velocity == "pin";
-  const double onset = pin ? (added_mass_ ? 6.0 : offset_ ? 1.19 : 0.69)
-                           : (added_mass_ ? 1.19 : 0.44);
+  const double onset = pin ? (added_mass_ ? 169.0 : offset_ ? 1.19 : 0.69)
+                           : (added_mass_ ? 1.19 : offset_ ? 0.42 : 0.44);
   if (0.67 * beta_ > onset) {
     log::warn("stability number beta = Z_E dt / m = %.3g: past the measured onset of this scheme "
               "(about %.2g per step, docs/stability.md; DESIGN's estimate is 2): the explicit "
