@@ -35,6 +35,11 @@ SpecPtr couplingSpec() {
       opt("transport", oneOf({"ipc", "tcp"}), "ipc",
           "ZeroMQ transport: ipc:// in the run directory, or tcp:// on 127.0.0.1"),
       opt("port", integer(0, 65535), "0", "tcp port; 0 picks a free one"),
+      opt("bulk", oneOf({"auto", "shm", "zmq"}), "zmq",
+          "how the bulk arrays of each step travel: in a shared-memory segment per rank and "
+          "direction, ZeroMQ carrying only the headers (shm; the processes must share the host), "
+          "or in ZeroMQ frames (zmq); auto: shm with transport ipc, falling back to zmq when a "
+          "segment cannot be set up, zmq with tcp (docs/protocol.md §7)"),
       opt("connect_timeout", positive(), "60.0", "s for every participant to register"),
       opt("heartbeat_interval", positive(), "0.25", "s between heartbeats"),
       opt("heartbeat_liveness", integer(2, 1000), "8",
@@ -71,6 +76,7 @@ CouplingSpec couplingFrom(const YAML::Node& n) {
   c.interface_velocity = n["interface_velocity"].as<std::string>();
   c.transport          = n["transport"].as<std::string>();
   c.port               = n["port"].as<int>();
+  c.bulk               = n["bulk"].as<std::string>();
   c.connect_timeout    = n["connect_timeout"].as<double>();
   c.heartbeat_interval = n["heartbeat_interval"].as<double>();
   c.heartbeat_liveness = n["heartbeat_liveness"].as<int>();

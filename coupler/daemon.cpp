@@ -1,5 +1,7 @@
 #include "coupler/daemon.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstring>
@@ -46,6 +48,7 @@ struct Rank {
   std::optional<Message> data;
   double stable_dt = 0, wall_solve = 0;
   std::string pid, host;
+  std::string bulk = "zmq";  ///< coupling.bulk as agreed at HELLO: shm or zmq
 };
 
 std::string vecText(const std::array<long, 3>& v) { return strf("(%ld, %ld, %ld)", v[0], v[1], v[2]); }
@@ -291,18 +294,62 @@ private:
       }
       return;
     }
+    // coupling.bulk (docs/protocol.md §7): map the rank's two segments, or say why not
+    std::string bulk = "zmq", bulk_why;
+    std::shared_ptr<wire::Segment> up, down;
+    if (problem.empty() && coupling_.bulk != "zmq") {
+      char host[256] = {0};
+      gethostname(host, sizeof(host) - 1);
+      if (!kv.count("shm_up_fd") || !kv.count("shm_down_fd")) {
+        bulk_why = "the participant offered no shared-memory segment";
+      } else if (kv["host"] != host) {
+        bulk_why = strf("the participant runs on %s, the coupler on %s", kv["host"].c_str(), host);
+      } else {
+        try {
+          up   = wire::Segment::open(std::atol(kv["pid"].c_str()),
+                                     std::atoi(kv["shm_up_fd"].c_str()), kv["shm_up_token"]);
+          down = wire::Segment::open(std::atol(kv["pid"].c_str()),
+                                     std::atoi(kv["shm_down_fd"].c_str()), kv["shm_down_token"]);
+          bulk = "shm";
+        } catch (const CommError& e) {
+          bulk_why = e.what();
+        }
+      }
+      if (bulk != "shm" && coupling_.bulk == "shm") {
+        problem = strf("coupling.bulk is shm but the shared-memory segments of %s cannot be "
+                       "used: %s",
+                       peer.c_str(), bulk_why.c_str());
+      }
+    }
+    if (!problem.empty()) {
+      ++rejected_;
+      log::warn("refused registration of '%s': %s", peer.c_str(), problem.c_str());
+      reply(peer, "refused: " + problem);
+      if (coupling_.bulk == "shm" && bulk != "shm") fail(strf("%s was refused: %s", peer.c_str(),
+                                                              problem.c_str()));
+      return;
+    }
+    if (bulk == "shm") {
+      link_->attachSegments(peer, std::make_shared<wire::SegmentWriter>(down),
+                            std::make_shared<wire::SegmentReader>(up));
+    } else if (coupling_.bulk == "auto") {
+      log::info("%s: bulk arrays by ZeroMQ frames (%s)", peer.c_str(), bulk_why.c_str());
+    }
     Rank& k = it->second;
     k.hello = true;
     k.pid   = kv["pid"];
     k.host  = kv["host"];
+    k.bulk  = bulk;
     Message w(Type::Welcome);
     w.text = wire::keyValueText({{"method", coupling_.method},
                                  {"scheme", coupling_.scheme},
                                  {"heartbeat_interval", strf("%g", coupling_.heartbeat_interval)},
-                                 {"heartbeat_liveness", strf("%d", coupling_.heartbeat_liveness)}});
+                                 {"heartbeat_liveness", strf("%d", coupling_.heartbeat_liveness)},
+                                 {"bulk", bulk}});
     link_->send(peer, std::move(w));
     link_->watch(peer);
-    log::info("registered %s (pid %s on %s)", peer.c_str(), k.pid.c_str(), k.host.c_str());
+    log::info("registered %s (pid %s on %s, bulk arrays by %s)", peer.c_str(), k.pid.c_str(),
+              k.host.c_str(), bulk == "shm" ? "shared memory" : "ZeroMQ frames");
   }
 
   // --- registration and meshes -----------------------------------------------------------------
@@ -552,7 +599,7 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
   if (with_force) fcells = forceBoxes(fnodes);
   for (size_t r = 0; r < euler_.size(); ++r) {
     Rank& k = rank(euler_[r]);
-    Message m(Type::Step);
+    Message m = link_->compose(k.id, Type::Step);
     m.step  = step_;
     m.time  = t;
     m.dt    = dt;
@@ -705,7 +752,7 @@ void Daemon::sendLagrange(double dt, double t, uint32_t flags, const std::vector
   for (size_t r = 0; r < lagrange_.size(); ++r) {
     Rank& k = rank(lagrange_[r]);
     const auto& part = body_.ranks[r];
-    Message m(Type::Step);
+    Message m = link_->compose(k.id, Type::Step);
     m.step  = step_;
     m.time  = t;
     m.dt    = dt;
@@ -1158,6 +1205,23 @@ void Daemon::writeSummary(const std::string& status, const std::string& reason, 
   timing["loop_s"]     = wall_loop_;
   timing["overhead_fraction"] = wall_loop_ > 0 ? (wall_coupler_ + wait) / wall_loop_ : 0.0;
   j["timing"] = timing;
+  if (link_) {
+    // what the daemon's socket carried (docs/protocol.md §7): array bytes by shared segment and
+    // by ZeroMQ frame, sent and received, over the whole run
+    Json traffic = Json::object();
+    auto put = [&](const char* k, const wire::Link::Traffic& t) {
+      Json o = Json::object();
+      o["messages"]      = static_cast<double>(t.messages);
+      o["frame_bytes"]   = static_cast<double>(t.frame_bytes);
+      o["segment_bytes"] = static_cast<double>(t.segment_bytes);
+      if (t.header_bytes) o["header_bytes"] = static_cast<double>(t.header_bytes);
+      traffic[k] = o;
+    };
+    put("sent", link_->sent());
+    put("received", link_->received());
+    traffic["bulk"] = coupling_.bulk;
+    j["traffic"]    = traffic;
+  }
   Json coupling = Json::object();
   coupling["method"]  = coupling_.method;
   coupling["scheme"]  = coupling_.scheme;

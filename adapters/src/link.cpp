@@ -77,13 +77,33 @@ void Link::control(const std::string& verb, const std::string& peer) {
 }
 
 void Link::send(const std::string& peer, Message&& message) {
+  size_t seg = 0, fr = 0;
+  message.bulkBytes(seg, fr);
   std::vector<zmq::message_t> frames = message.encode();
+  ++sent_.messages;
+  sent_.header_bytes += frames[0].size();
+  sent_.frame_bytes += fr;
+  sent_.segment_bytes += seg;
   std::vector<zmq::message_t> all;
   all.reserve(frames.size() + 1);
   all.push_back(str("S" + peer));
   for (auto& f : frames) all.push_back(std::move(f));
   sendAll(user_, all, false);
 }
+
+Message Link::compose(const std::string& peer, Type type) {
+  Message m(type);
+  auto it = segments_.find(peer);
+  if (it != segments_.end() && it->second.out) m.useSegment(it->second.out);
+  return m;
+}
+
+void Link::attachSegments(const std::string& peer, std::shared_ptr<SegmentWriter> out,
+                          std::shared_ptr<SegmentReader> in) {
+  segments_[peer] = {std::move(out), std::move(in)};
+}
+
+void Link::detachSegments(const std::string& peer) { segments_.erase(peer); }
 
 void Link::watch(const std::string& peer) { control("W", peer); }
 void Link::unwatch(const std::string& peer) { control("U", peer); }
@@ -104,8 +124,17 @@ Link::Event Link::receive(int timeout_ms) {
   }
   frames.erase(frames.begin());
   try {
-    ev.message = Message::decode(std::move(frames));
+    const size_t header = frames.empty() ? 0 : frames[0].size();
+    auto seg   = segments_.find(ev.peer);
+    ev.message = Message::decode(std::move(frames),
+                                 seg != segments_.end() ? seg->second.in.get() : nullptr);
     ev.kind    = Event::Kind::Message;
+    size_t seg_b = 0, fr = 0;
+    ev.message.bulkBytes(seg_b, fr);
+    ++received_.messages;
+    received_.header_bytes += header;
+    received_.frame_bytes += fr;
+    received_.segment_bytes += seg_b;
   } catch (const ProtocolError& e) {
     ev.kind  = Event::Kind::Malformed;
     ev.error = e.what();

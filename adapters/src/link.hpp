@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <future>
+#include <map>
 #include <memory>
 #include <string>
 #include <thread>
@@ -41,6 +42,21 @@ public:
 
   /// Send a message to `peer` (a routing identity; ignored on a DEALER). Never blocks.
   void send(const std::string& peer, Message&& message);
+  /// A message to `peer` whose arrays go into the shared segment set up with it, if any
+  /// (docs/protocol.md §7; STEP and DATA). Build it on this (the user's) thread, then send().
+  Message compose(const std::string& peer, Type type);
+  /// Bulk arrays to `peer` through `out`, from it through `in` (either may be null).
+  void attachSegments(const std::string& peer, std::shared_ptr<SegmentWriter> out,
+                      std::shared_ptr<SegmentReader> in);
+  void detachSegments(const std::string& peer);
+
+  /// What passed through send() and receive() (STEP/DATA and all): messages, header-frame
+  /// bytes, array bytes in frames and in shared segments.
+  struct Traffic {
+    uint64_t messages = 0, header_bytes = 0, frame_bytes = 0, segment_bytes = 0;
+  };
+  const Traffic& sent() const { return sent_; }
+  const Traffic& received() const { return received_; }
   /// The next event, waiting at most `timeout_ms` (Kind::Timeout when nothing came).
   Event receive(int timeout_ms);
   /// Start heartbeating and checking the liveness of `peer` (DEALER: the daemon, peer "").
@@ -57,6 +73,12 @@ private:
            std::shared_ptr<std::promise<std::string>> ready);
   void control(const std::string& verb, const std::string& peer);
 
+  struct Segments {
+    std::shared_ptr<SegmentWriter> out;
+    std::shared_ptr<SegmentReader> in;
+  };
+  std::map<std::string, Segments> segments_;  ///< by peer; the user thread's only
+  Traffic sent_, received_;
   zmq::context_t ctx_;
   zmq::socket_t user_;
   std::string inproc_;

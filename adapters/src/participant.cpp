@@ -106,6 +106,8 @@ struct Participant::Impl {
   scene::CouplingSpec coupling;
   scene::Grid scene_grid;
   std::unique_ptr<wire::Link> link;
+  std::shared_ptr<wire::Segment> seg_up, seg_down;  // coupling.bulk: this rank's segments
+  std::string bulk = "zmq";                          // as agreed in WELCOME
 
   // geometry
   bool has_geometry = false;
@@ -232,21 +234,72 @@ struct Participant::Impl {
   }
 
   // --- messages --------------------------------------------------------------------------------
+  /// coupling.bulk (docs/protocol.md §7): the two segments of this rank, offered in HELLO and
+  /// used once the coupler's WELCOME says bulk=shm. Sized from the geometry (the largest DATA
+  /// this rank can send, two STEPs it can receive); they grow if a message needs more.
+  void createSegments() {
+    const bool want = coupling.bulk == "shm" ||
+                      (coupling.bulk == "auto" && endpoint.rfind("ipc://", 0) == 0);
+    if (!want) return;
+    const size_t nodes = static_cast<size_t>(nodesLocal()), cells = static_cast<size_t>(cellsLocal());
+    const size_t slack = 64 * 1024;
+    const size_t up   = 8 * (grid ? 8 * cells + 4 * nodes : 10 * nodes + 7 * cells) + slack;
+    const size_t down = 2 * 8 * (grid ? 8 * nodes + cells : 7 * nodes) + slack;
+    try {
+      seg_up   = wire::Segment::create(strf("%s-%d-up", name.c_str(), rank),
+                                       wire::Segment::kHeaderBytes + up);
+      seg_down = wire::Segment::create(strf("%s-%d-down", name.c_str(), rank),
+                                       wire::Segment::kHeaderBytes + down);
+    } catch (const CommError& e) {
+      seg_up.reset();
+      seg_down.reset();
+      if (coupling.bulk == "shm") {
+        throw CommError(strf("%s: coupling.bulk is shm but no shared-memory segment could be "
+                             "created: %s",
+                             who().c_str(), e.what()));
+      }
+      log::info("%s: no shared-memory segment (%s): bulk arrays go by ZeroMQ frames",
+                who().c_str(), e.what());
+    }
+  }
+
   void sendHello() {
     Message m(Type::Hello);
     char host[256] = {0};
     gethostname(host, sizeof(host) - 1);
-    m.text = wire::keyValueText({{"participant", name},
-                                 {"rank", std::to_string(rank)},
-                                 {"size", std::to_string(size)},
-                                 {"protocol", std::to_string(wire::kVersion)},
-                                 {"scene_hash", scene_hash},
-                                 {"scene_file", scene_file},
-                                 {"pid", std::to_string(getpid())},
-                                 {"host", host},
-                                 {"role", grid ? "grid" : "mesh"},
-                                 {"stable_dt", strf("%.17g", stable_dt)}});
+    std::vector<std::pair<std::string, std::string>> kv = {
+        {"participant", name},
+        {"rank", std::to_string(rank)},
+        {"size", std::to_string(size)},
+        {"protocol", std::to_string(wire::kVersion)},
+        {"scene_hash", scene_hash},
+        {"scene_file", scene_file},
+        {"pid", std::to_string(getpid())},
+        {"host", host},
+        {"role", grid ? "grid" : "mesh"},
+        {"stable_dt", strf("%.17g", stable_dt)}};
+    if (seg_up && seg_down) {
+      kv.push_back({"shm_up_fd", std::to_string(seg_up->fd())});
+      kv.push_back({"shm_up_token", seg_up->token()});
+      kv.push_back({"shm_down_fd", std::to_string(seg_down->fd())});
+      kv.push_back({"shm_down_token", seg_down->token()});
+    }
+    m.text = wire::keyValueText(kv);
     link->send("", std::move(m));
+  }
+
+  /// WELCOME said how the bulk arrays travel.
+  void useSegments(const Message& welcome) {
+    auto kv = welcome.keyValues();
+    if (kv["bulk"] == "shm" && seg_up && seg_down) {
+      link->attachSegments("", std::make_shared<wire::SegmentWriter>(seg_up),
+                           std::make_shared<wire::SegmentReader>(seg_down));
+      bulk = "shm";
+    } else {
+      seg_up.reset();  // the coupler did not map them: freed with the last descriptor
+      seg_down.reset();
+      bulk = "zmq";
+    }
   }
 
   void sendMesh() {
@@ -292,7 +345,7 @@ struct Participant::Impl {
   /// names, plus stable_dt and the solver's wall time.
   void sendData(const Message& request, double wall_solve, double dt_taken) {
     if (!grid && (faces_sent != faces_version || alive_changed)) sendMesh();
-    Message m(Type::Data);
+    Message m = link->compose("", Type::Data);
     m.step  = request.step;
     m.time  = request.time + dt_taken;
     m.dt    = dt_taken;
@@ -363,9 +416,11 @@ struct Participant::Impl {
                                who().c_str(), ev.error.c_str(), during));
       }
       if (ev.kind == K::Malformed) {
-        log::warn("%s: malformed message from the coupler ignored: %s", who().c_str(),
-                  ev.error.c_str());
-        continue;
+        // the coupler is this rank's only peer: a message of it that cannot be read (a bad
+        // frame or segment descriptor) leaves nothing to step with; answered with ERROR
+        fail(strf("rejected a malformed message from the coupler: %s", ev.error.c_str()));
+        throw CommError(strf("%s: malformed message from the coupler %s: %s", who().c_str(),
+                             during, ev.error.c_str()));
       }
       Message& m = ev.message;
       if (m.type == Type::Stop) {
@@ -603,6 +658,7 @@ void Participant::initialize() {
   if (!m.grid && m.faces_version <= 0 && m.faces.empty()) {
     throw UsageError("Participant::initialize: call setSurface() with the boundary quads first");
   }
+  m.createSegments();
   m.sendHello();
   // WELCOME or ERROR, within connect_timeout.
   const double deadline = now() + m.coupling.connect_timeout;
@@ -631,7 +687,10 @@ void Participant::initialize() {
       m.notified = true;
       throw StopRequest("the coupler stopped the run: " + ev.message.text);
     }
-    if (ev.message.type == Type::Welcome) break;
+    if (ev.message.type == Type::Welcome) {
+      m.useSegments(ev.message);
+      break;
+    }
   }
   m.link->watch("");
   m.sendMesh();

@@ -1,6 +1,7 @@
 #include "adapters/src/wire.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -13,6 +14,9 @@ namespace celeris::wire {
 
 namespace {
 constexpr char kMagic[4] = {'C', 'L', 'R', 'S'};
+constexpr char kRegionMagic[4] = {'C', 'L', 'S', 'R'};
+constexpr size_t kSegmentBlockBytes = 32;  // seq, region offset, region bytes, n, 0
+constexpr size_t kSegmentEntryBytes = 16;  // per array: offset (or all ones), bytes
 
 template <typename T>
 T load(const uint8_t* p) {
@@ -152,6 +156,19 @@ void* Message::addRaw(const std::string& name, DType dtype, std::vector<uint64_t
   a.ndim  = static_cast<int>(shape.size());
   for (size_t i = 0; i < shape.size(); ++i) a.shape[i] = shape[i];
   a.bytes = a.count() * itemSize(dtype);
+  if (writer_) {
+    // straight into the shared segment when it fits (64-byte aligned, like the frames)
+    const size_t span = ((a.bytes + Segment::kAlign - 1) / Segment::kAlign) * Segment::kAlign;
+    place_.wanted += span;
+    if (place_.cur + span <= place_.limit) {
+      a.data = writer_->segment().base() + place_.cur;
+      seg_offset_.push_back(place_.cur);
+      place_.cur += span;
+      arrays_.push_back(a);
+      return const_cast<void*>(a.data);
+    }
+    seg_offset_.push_back(kInFrame);
+  }
   // A heap buffer of our own: its address survives moves of the frame (small zmq messages keep
   // their bytes inline), and ZeroMQ frees it once sent.
   // (recycled through BufferPool: the same sizes recur every step)
@@ -175,10 +192,63 @@ void Message::add(const std::string& name, DType dtype, std::vector<uint64_t> sh
   if (arrays_.back().bytes) std::memcpy(dst, src, arrays_.back().bytes);
 }
 
+Message& Message::operator=(Message&& other) noexcept {
+  if (this != &other) {
+    if (writer_) writer_->abandon(place_);
+    type       = other.type;
+    flags      = other.flags;
+    step       = other.step;
+    time       = other.time;
+    dt         = other.dt;
+    text       = std::move(other.text);
+    arrays_    = std::move(other.arrays_);
+    frames_    = std::move(other.frames_);
+    writer_    = std::move(other.writer_);
+    place_     = other.place_;
+    seg_offset_ = std::move(other.seg_offset_);
+    hold_      = std::move(other.hold_);
+    other.writer_.reset();
+  }
+  return *this;
+}
+
+Message::~Message() {
+  if (writer_) writer_->abandon(place_);
+}
+
+bool Message::useSegment(std::shared_ptr<SegmentWriter> writer) {
+  CELERIS_VERIFY(arrays_.empty() && !writer_, "useSegment() before the first array");
+  if (!writer || !writer->begin(place_)) return false;
+  writer_ = std::move(writer);
+  return true;
+}
+
+size_t Message::segmentArrays() const {
+  if (hold_) return arrays_.size() - frames_.size();
+  size_t n = 0;
+  for (uint64_t o : seg_offset_) n += o != kInFrame;
+  return n;
+}
+
+void Message::bulkBytes(size_t& in_segment, size_t& in_frames) const {
+  in_segment = in_frames = 0;
+  for (size_t i = 0; i < arrays_.size(); ++i) {
+    bool seg = false;
+    if (hold_) {
+      seg = true;
+      for (const auto& f : frames_) seg = seg && f.data() != arrays_[i].data;
+    } else {
+      seg = i < seg_offset_.size() && seg_offset_[i] != kInFrame;
+    }
+    (seg ? in_segment : in_frames) += arrays_[i].bytes;
+  }
+}
+
 std::vector<zmq::message_t> Message::encode() {
   CELERIS_VERIFY(text.size() <= kMaxText, "text too long");
   const size_t n    = arrays_.size();
-  const size_t size = kHeaderBytes + kDescriptorBytes * n + text.size();
+  const size_t seg_bytes = writer_ ? kSegmentBlockBytes + kSegmentEntryBytes * n : 0;
+  const size_t size = kHeaderBytes + kDescriptorBytes * n + text.size() + seg_bytes;
   zmq::message_t header(size);
   auto* p = static_cast<uint8_t*>(header.data());
   std::memset(p, 0, size);
@@ -199,6 +269,32 @@ std::vector<zmq::message_t> Message::encode() {
     for (int k = 0; k < 3; ++k) store<uint64_t>(d + 40 + 8 * k, arrays_[i].shape[k]);
   }
   if (!text.empty()) std::memcpy(p + kHeaderBytes + kDescriptorBytes * n, text.data(), text.size());
+  if (writer_) {
+    // the segment block after the text, and the region's header in the segment (written before
+    // the header frame leaves: the receiver checks one against the other)
+    store<uint32_t>(p + 44, static_cast<uint32_t>(seg_bytes));
+    uint8_t* b = p + kHeaderBytes + kDescriptorBytes * n + text.size();
+    const size_t region = place_.cur - place_.offset;
+    store<uint64_t>(b, place_.seq);
+    store<uint64_t>(b + 8, place_.offset);
+    store<uint64_t>(b + 16, region);
+    store<uint32_t>(b + 24, static_cast<uint32_t>(n));
+    for (size_t i = 0; i < n; ++i) {
+      store<uint64_t>(b + kSegmentBlockBytes + kSegmentEntryBytes * i, seg_offset_[i]);
+      store<uint64_t>(b + kSegmentBlockBytes + kSegmentEntryBytes * i + 8,
+                      seg_offset_[i] == kInFrame ? 0 : arrays_[i].bytes);
+    }
+    uint8_t* r = writer_->segment().base() + place_.offset;
+    std::memcpy(r, kRegionMagic, 4);
+    store<uint16_t>(r + 4, static_cast<uint16_t>(type));
+    store<uint64_t>(r + 8, place_.seq);
+    store<int64_t>(r + 16, step);
+    store<uint64_t>(r + 24, region);
+    std::atomic_thread_fence(std::memory_order_release);
+    writer_->commit(place_);
+    writer_.reset();
+    seg_offset_.clear();
+  }
   std::vector<zmq::message_t> out;
   out.reserve(n + 1);
   out.push_back(std::move(header));
@@ -208,7 +304,7 @@ std::vector<zmq::message_t> Message::encode() {
   return out;
 }
 
-Message Message::decode(std::vector<zmq::message_t>&& frames) {
+Message Message::decode(std::vector<zmq::message_t>&& frames, SegmentReader* in) {
   if (frames.empty()) throw ProtocolError("empty message");
   const zmq::message_t& h = frames[0];
   const auto* p = static_cast<const uint8_t*>(h.data());
@@ -238,18 +334,80 @@ Message Message::decode(std::vector<zmq::message_t>&& frames) {
   m.time      = load<double>(p + 24);
   m.dt        = load<double>(p + 32);
   const auto text_bytes = load<uint32_t>(p + 40);
+  const auto seg_bytes  = load<uint32_t>(p + 44);
   if (n > kMaxArrays) throw ProtocolError(strf("%u arrays: at most %u allowed", n, kMaxArrays));
   if (text_bytes > kMaxText) throw ProtocolError(strf("text of %u bytes is too long", text_bytes));
-  const size_t expect = kHeaderBytes + kDescriptorBytes * n + text_bytes;
+  if (seg_bytes != 0 && seg_bytes != kSegmentBlockBytes + kSegmentEntryBytes * n) {
+    throw ProtocolError(strf("%s: segment block of %u bytes, but %u arrays need %zu",
+                             typeName(m.type), seg_bytes, n,
+                             kSegmentBlockBytes + kSegmentEntryBytes * n));
+  }
+  const size_t expect = kHeaderBytes + kDescriptorBytes * n + text_bytes + seg_bytes;
   if (h.size() != expect) {
-    throw ProtocolError(strf("header frame is %zu bytes but %u descriptors and %u bytes of text "
-                             "need %zu",
-                             h.size(), n, text_bytes, expect));
+    throw ProtocolError(strf("header frame is %zu bytes but %u descriptors, %u bytes of text and "
+                             "a segment block of %u need %zu",
+                             h.size(), n, text_bytes, seg_bytes, expect));
   }
-  if (frames.size() != 1 + static_cast<size_t>(n)) {
-    throw ProtocolError(strf("%s announces %u arrays but %zu array frames followed",
-                             typeName(m.type), n, frames.size() - 1));
+  // arrays in the shared segment (docs/protocol.md §7): every offset checked before it is read
+  const uint8_t* sb = p + kHeaderBytes + kDescriptorBytes * n + text_bytes;
+  uint64_t region_lo = 0, region_hi = 0;
+  size_t in_frames = n;
+  if (seg_bytes) {
+    if (!in) {
+      throw ProtocolError(strf("%s has arrays in a shared-memory segment, but no segment was set "
+                               "up with this peer",
+                               typeName(m.type)));
+    }
+    const auto seq = load<uint64_t>(sb);
+    region_lo      = load<uint64_t>(sb + 8);
+    const auto region = load<uint64_t>(sb + 16);
+    if (load<uint32_t>(sb + 24) != n) {
+      throw ProtocolError(strf("%s: the segment block lists %u arrays, the header %u",
+                               typeName(m.type), load<uint32_t>(sb + 24), n));
+    }
+    if (seq <= in->last_seq) {
+      throw ProtocolError(strf("%s: segment sequence number %llu is not past the last one read "
+                               "(%llu): a stale segment region",
+                               typeName(m.type), static_cast<unsigned long long>(seq),
+                               static_cast<unsigned long long>(in->last_seq)));
+    }
+    if (region_lo < Segment::kHeaderBytes || region_lo % Segment::kAlign != 0 ||
+        region < Segment::kRegionHeader || region > Segment::kReserve ||
+        region_lo > Segment::kReserve - region ||
+        region_lo + region > in->seg->size(region_lo + region)) {
+      throw ProtocolError(strf("%s: segment region at offset %llu of %llu bytes is not inside the "
+                               "segment (%zu bytes)",
+                               typeName(m.type), static_cast<unsigned long long>(region_lo),
+                               static_cast<unsigned long long>(region), in->seg->size()));
+    }
+    region_hi = region_lo + region;
+    std::atomic_thread_fence(std::memory_order_acquire);
+    const uint8_t* r = in->seg->base() + region_lo;
+    if (std::memcmp(r, kRegionMagic, 4) != 0 || load<uint16_t>(r + 4) != type_raw ||
+        load<uint64_t>(r + 8) != seq || load<int64_t>(r + 16) != m.step ||
+        load<uint64_t>(r + 24) != region) {
+      throw ProtocolError(strf("%s step %lld: the segment region at offset %llu does not belong "
+                               "to this message (its header says type %u, sequence %llu, step "
+                               "%lld): a stale or foreign segment",
+                               typeName(m.type), static_cast<long long>(m.step),
+                               static_cast<unsigned long long>(region_lo), load<uint16_t>(r + 4),
+                               static_cast<unsigned long long>(load<uint64_t>(r + 8)),
+                               static_cast<long long>(load<int64_t>(r + 16))));
+    }
+    in_frames = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+      in_frames += load<uint64_t>(sb + kSegmentBlockBytes + kSegmentEntryBytes * i) == kInFrame;
+    }
+    in->last_seq = seq;
+    m.hold_      = std::make_shared<SegmentHold>();
+    m.hold_->seg = in->seg;
+    m.hold_->seq = seq;
   }
+  if (frames.size() != 1 + in_frames) {
+    throw ProtocolError(strf("%s announces %zu array frames but %zu followed", typeName(m.type),
+                             in_frames, frames.size() - 1));
+  }
+  m.frames_.reserve(in_frames);  // no reallocation: small frames keep their bytes inline
   if (!std::isfinite(m.time) || !std::isfinite(m.dt)) {
     throw ProtocolError(strf("%s header: time or dt is not finite", typeName(m.type)));
   }
@@ -287,18 +445,40 @@ Message Message::decode(std::vector<zmq::message_t>&& frames) {
       if (count > (uint64_t(1) << 40)) throw ProtocolError(strf("array '%s' is too large", name));
     }
     a.bytes = static_cast<size_t>(count) * itemSize(a.dtype);
-    if (frames[1 + i].size() != a.bytes) {
-      throw ProtocolError(strf("array '%s' %s of %s needs %zu bytes but its frame has %zu", name,
-                               a.shapeText().c_str(), dtypeName(a.dtype), a.bytes,
-                               frames[1 + i].size()));
+    const uint64_t off =
+        seg_bytes ? load<uint64_t>(sb + kSegmentBlockBytes + kSegmentEntryBytes * i) : kInFrame;
+    if (off != kInFrame) {
+      const auto bytes = load<uint64_t>(sb + kSegmentBlockBytes + kSegmentEntryBytes * i + 8);
+      if (bytes != a.bytes) {
+        throw ProtocolError(strf("array '%s' %s of %s needs %zu bytes but its segment entry "
+                                 "says %llu",
+                                 name, a.shapeText().c_str(), dtypeName(a.dtype), a.bytes,
+                                 static_cast<unsigned long long>(bytes)));
+      }
+      if (off < region_lo + Segment::kRegionHeader || off > region_hi || bytes > region_hi - off) {
+        throw ProtocolError(strf("array '%s': segment offset %llu + %llu bytes is outside its "
+                                 "message's region [%llu, %llu) of the segment",
+                                 name, static_cast<unsigned long long>(off),
+                                 static_cast<unsigned long long>(bytes),
+                                 static_cast<unsigned long long>(region_lo + Segment::kRegionHeader),
+                                 static_cast<unsigned long long>(region_hi)));
+      }
+      a.data = in->seg->base() + off;
+    } else {
+      const size_t f = 1 + m.frames_.size();
+      if (frames[f].size() != a.bytes) {
+        throw ProtocolError(strf("array '%s' %s of %s needs %zu bytes but its frame has %zu", name,
+                                 a.shapeText().c_str(), dtypeName(a.dtype), a.bytes,
+                                 frames[f].size()));
+      }
+      m.frames_.push_back(std::move(frames[f]));
+      a.data = m.frames_.back().data();
     }
     for (const auto& other : m.arrays_) {
       if (other.name == a.name) throw ProtocolError(strf("array '%s' appears twice", name));
     }
     m.arrays_.push_back(a);
   }
-  for (size_t i = 1; i < frames.size(); ++i) m.frames_.push_back(std::move(frames[i]));
-  for (size_t i = 0; i < m.arrays_.size(); ++i) m.arrays_[i].data = m.frames_[i].data();
   return m;
 }
 

@@ -14,6 +14,7 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "adapters/src/shm.hpp"
 #include "core/error.hpp"
 
 static_assert(std::endian::native == std::endian::little,
@@ -86,7 +87,18 @@ public:
   Message() = default;
   explicit Message(Type t) : type(t) {}
   Message(Message&&) noexcept = default;
-  Message& operator=(Message&&) noexcept = default;
+  Message& operator=(Message&& other) noexcept;
+  ~Message();
+
+  /// Put this message's arrays into a shared-memory segment (docs/protocol.md §7) instead of
+  /// frames, as far as they fit (an array that does not goes by frame, and the segment grows for
+  /// the next message). Call before adding any array; false (frames) when the writer has no
+  /// room for another message now.
+  bool useSegment(std::shared_ptr<SegmentWriter> writer);
+  /// Arrays of this message in a segment (sent or received).
+  size_t segmentArrays() const;
+  /// Bytes of this message's arrays in a segment and in frames (before encode(), or received).
+  void bulkBytes(size_t& in_segment, size_t& in_frames) const;
 
   /// Add an array: allocates its frame and returns a pointer to fill it in place (no copy).
   void* addRaw(const std::string& name, DType dtype, std::vector<uint64_t> shape);
@@ -105,8 +117,10 @@ public:
 
   /// Encode into frames (the header first); the array frames are moved, not copied.
   std::vector<zmq::message_t> encode();
-  /// Decode and validate framing (magic, version, type, sizes, names). Throws ProtocolError.
-  static Message decode(std::vector<zmq::message_t>&& frames);
+  /// Decode and validate framing (magic, version, type, sizes, names). Arrays in a segment are
+  /// checked against `in` (the segment negotiated with the sender; none: such a message is an
+  /// error) and read in place. Throws ProtocolError.
+  static Message decode(std::vector<zmq::message_t>&& frames, SegmentReader* in = nullptr);
 
   const std::vector<ArrayView>& arrays() const { return arrays_; }
   const ArrayView* find(std::string_view name) const;
@@ -130,6 +144,13 @@ private:
                            const std::vector<uint64_t>& shape) const;
   std::vector<ArrayView> arrays_;
   std::vector<zmq::message_t> frames_;  ///< array frames (outgoing or received)
+  // shared memory: the writer and placement of an outgoing message, each array's offset in the
+  // segment (kInFrame: it has a frame), and the hold that releases a received region
+  static constexpr uint64_t kInFrame = ~uint64_t(0);
+  std::shared_ptr<SegmentWriter> writer_;
+  Placement place_;
+  std::vector<uint64_t> seg_offset_;
+  std::shared_ptr<SegmentHold> hold_;
 };
 
 /// Are all n values finite? (Fast: vectorised, no branch per value.)

@@ -8,3 +8,6 @@ foreach(euler cpp c py)
               --euler ${euler} --lagrange ${lagrange})
   endforeach()
 endforeach()
+
+# Bulk arrays through shared memory (docs/protocol.md §7): the segment, its descriptors' checks.
+celeris_unit_test(test_wire_shm LIBS celeris_wire SOURCES test_wire_shm.cpp)
