@@ -35,7 +35,7 @@ SpecPtr couplingSpec() {
       opt("transport", oneOf({"ipc", "tcp"}), "ipc",
           "ZeroMQ transport: ipc:// in the run directory, or tcp:// on 127.0.0.1"),
       opt("port", integer(0, 65535), "0", "tcp port; 0 picks a free one"),
-      opt("bulk", oneOf({"auto", "shm", "zmq"}), "zmq",
+      opt("bulk", oneOf({"auto", "shm", "zmq"}), "auto",
           "how the bulk arrays of each step travel: in a shared-memory segment per rank and "
           "direction, ZeroMQ carrying only the headers (shm; the processes must share the host), "
           "or in ZeroMQ frames (zmq); auto: shm with transport ipc, falling back to zmq when a "

@@ -25,7 +25,7 @@ struct CouplingSpec {
   std::string interface_velocity = "relax";
   std::string transport = "ipc";  ///< ipc | tcp
   int port              = 0;      ///< tcp port on 127.0.0.1; 0: any free port
-  std::string bulk      = "zmq";  ///< auto | shm | zmq: bulk arrays by shared memory or frames
+  std::string bulk      = "auto"; ///< auto | shm | zmq: bulk arrays by shared memory or frames
   double connect_timeout = 60.0;  ///< s, for every participant to register
   double heartbeat_interval = 0.25;  ///< s
   int heartbeat_liveness    = 8;     ///< missed heartbeats before a peer is declared dead

@@ -8,7 +8,12 @@ baseline measured on this machine in the same script: plain ZeroMQ ipc moving th
 (bench_transport: its bulk bandwidth and round trip), i.e. what the waiting cannot go below
 without shared memory.
 
-    CELERIS_BUILD_DIR=build-x python benchmarks/coupler/exchange.py [--steps N]
+With `--bulk zmq,shm` (the default) each round runs once with the bulk arrays in ZeroMQ frames
+and once through the shared-memory segments (coupling.bulk, docs/protocol.md §7), alternately,
+and prints the load average with every run and the bytes the daemon's socket and segments
+carried per step.
+
+    CELERIS_BUILD_DIR=build-x python benchmarks/coupler/exchange.py [--repeat N] [--bulk zmq,shm]
 """
 
 from __future__ import annotations
@@ -43,7 +48,9 @@ def transport_baseline(mb: float, messages: int) -> tuple[float, float, float] |
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--bulk", default="zmq,shm", help="coupling.bulk modes, run alternately")
     args = ap.parse_args()
+    modes = [m for m in args.bulk.split(",") if m]
     scene = REPO / "benchmarks" / "coupler" / "exchange_scene.yaml"
     n_nodes = 101 * 101 * 2
     n_elem = 100 * 100
@@ -59,31 +66,45 @@ def main() -> int:
     print(f"plate: {n_nodes} interface vertices, {n_elem} elements; grid window {window_cells} "
           f"cells; {doubles * 8 / 1e6:.2f} MB moved per coupled step "
           f"(body {(12 * n_nodes + 7 * n_elem) * 8 / 1e6:.2f} MB)")
-    best = None
+    best: dict[str, tuple[float, float, float]] = {}
     for rep in range(args.repeat):
-        out = Path(tempfile.mkdtemp(prefix="celeris-exchange-"))
-        cmd = [sys.executable, str(REPO / "tests" / "adapters" / "couple.py"), "--scene", str(scene),
-               "--euler", "cpp", "--lagrange", "cpp", "--u", "0,0,0", "--out", str(out)]
-        r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
-        summary = json.loads((out / "log" / "coupler.summary.json").read_text())
-        if summary.get("status") != "ok":
-            print(r.stdout[-2000:])
-            return 1
-        t, steps = summary["timing"], summary["steps"]
-        per = {k: 1e3 * t.get(k, 0.0) / steps
-               for k in ("coupler_s", "coupler_messages_s", "wait_s", "euler_s", "lagrange_s")}
-        total = per["coupler_s"] + per["wait_s"]
-        method = per["coupler_s"] - per["coupler_messages_s"]
-        print(f"run {rep + 1}: {steps} steps; per step: coupler compute {per['coupler_s']:.3f} ms "
-              f"(mIFEM {method:.3f} ms + messages {per['coupler_messages_s']:.3f} ms), "
-              f"waiting/communication {per['wait_s']:.3f} ms, exchange total {total:.3f} ms "
-              f"(dummies' own work {per['euler_s'] + per['lagrange_s']:.3f} ms)")
-        if best is None or total < best[0]:
-            best = (total, per["coupler_s"], per["wait_s"])
-    total, comp, wait = best
-    print(f"best exchange time per step: {total:.3f} ms = compute {comp:.3f} + waiting {wait:.3f}; "
-          f"preCICE 3.4.1 serial-explicit at 20k vertices: 2.2 ms; ratio {total / 2.2:.2f} "
-          f"(aim <= 0.5)")
+        for mode in modes:
+            out = Path(tempfile.mkdtemp(prefix="celeris-exchange-"))
+            cmd = [sys.executable, str(REPO / "tests" / "adapters" / "couple.py"), "--scene",
+                   str(scene), "--euler", "cpp", "--lagrange", "cpp", "--u", "0,0,0", "--out",
+                   str(out), "--set", f"coupling.bulk={mode}"]
+            load = os.getloadavg()[0]
+            r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
+            summary = json.loads((out / "log" / "coupler.summary.json").read_text())
+            if summary.get("status") != "ok":
+                print(r.stdout[-2000:])
+                return 1
+            t, steps = summary["timing"], summary["steps"]
+            per = {k: 1e3 * t.get(k, 0.0) / steps
+                   for k in ("coupler_s", "coupler_messages_s", "wait_s", "euler_s", "lagrange_s")}
+            total = per["coupler_s"] + per["wait_s"]
+            method = per["coupler_s"] - per["coupler_messages_s"]
+            traffic = summary.get("traffic", {})
+            moved = ""
+            if traffic:
+                sent, recv = traffic["sent"], traffic["received"]
+                seg = (sent["segment_bytes"] + recv["segment_bytes"]) / steps / 1e6
+                frm = (sent["frame_bytes"] + recv["frame_bytes"]) / steps / 1e6
+                hdr = (sent.get("header_bytes", 0) + recv.get("header_bytes", 0)) / steps / 1e3
+                moved = (f"; per step {seg + frm:.2f} MB of arrays ({seg:.2f} MB by segment, "
+                         f"{frm:.3f} MB by frame), {hdr:.1f} kB of header frames")
+            print(f"round {rep + 1} {mode} (load {load:.1f}): {steps} steps; per step: coupler "
+                  f"compute {per['coupler_s']:.3f} ms (mIFEM {method:.3f} ms + messages "
+                  f"{per['coupler_messages_s']:.3f} ms), waiting/communication "
+                  f"{per['wait_s']:.3f} ms, exchange total {total:.3f} ms (dummies' own work "
+                  f"{per['euler_s'] + per['lagrange_s']:.3f} ms){moved}", flush=True)
+            if mode not in best or total < best[mode][0]:
+                best[mode] = (total, per["coupler_s"], per["wait_s"])
+    for mode, (total, comp, wait) in best.items():
+        print(f"best exchange time per step with {mode}: {total:.3f} ms = compute {comp:.3f} + "
+              f"waiting {wait:.3f}; preCICE 3.4.1 serial-explicit at 20k vertices: 2.2 ms; ratio "
+              f"{total / 2.2:.2f} (aim <= 0.5)")
+    total, comp, wait = min(best.values())
     base = transport_baseline(doubles * 8 / 1e6, 4)
     if base:
         ms, gbs, rtt = base

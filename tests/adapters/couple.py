@@ -168,10 +168,11 @@ def main() -> int:
               f"every process exited 0: {codes}")
         check(summary.get("status") == "ok", f"coupler summary status ok ({summary.get('status')})")
         if intruded is not None:
-            check(intruded.returncode == 0, "the stranger's garbage, wrong-version and DATA frames "
-                                            "were each answered with ERROR")
+            check(intruded.returncode == 0, "the stranger's garbage, wrong-version, DATA and "
+                                            "unnegotiated-segment frames were each answered with "
+                                            "ERROR")
             rej = summary.get("coupling", {}).get("rejected_messages", 0)
-            check(rej >= 3, f"the coupler counted {rej} rejected messages, and the run went on")
+            check(rej >= 4, f"the coupler counted {rej} rejected messages, and the run went on")
     else:
         kind, victim, _ = fault
         took = end - (fault_at if fault_at is not None else end)

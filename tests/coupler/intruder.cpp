@@ -1,11 +1,13 @@
 // A stranger on the coupler's socket, for the fault tests: connects a DEALER with its own
 // identity, sends a garbage frame and a header of a wrong protocol version, and checks that the
-// daemon answers each with an ERROR (and keeps running). Exit 0 when both were rejected.
+// daemon answers each with an ERROR (and keeps running); also a valid DATA from the stranger and
+// one whose arrays claim to be in a shared segment never set up. Exit 0 when all were rejected.
 //   coupler_intruder ENDPOINT [timeout_s]
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <zmq.hpp>
 
@@ -70,6 +72,20 @@ int main(int argc, char** argv) {
     s.send(f3[i], i + 1 < f3.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
   }
   expectError("DATA from a stranger");
-  std::printf("%d of 3 rejected\n", rejected);
-  return rejected == 3 ? 0 : 1;
+  // 4. a DATA whose arrays claim to lie in a shared-memory segment (docs/protocol.md §7) that
+  //    was never set up with this peer: rejected before anything is read
+  {
+    auto seg = celeris::wire::Segment::create("intruder", 1 << 16);
+    auto w   = std::make_shared<celeris::wire::SegmentWriter>(seg);
+    celeris::wire::Message m(celeris::wire::Type::Data);
+    m.useSegment(w);
+    m.addScalar("stable_dt", 1.0);
+    auto f4 = m.encode();
+    for (size_t i = 0; i < f4.size(); ++i) {
+      s.send(f4[i], i + 1 < f4.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    }
+    expectError("DATA with a segment that was never set up");
+  }
+  std::printf("%d of 4 rejected\n", rejected);
+  return rejected == 4 ? 0 : 1;
 }
