@@ -1,5 +1,5 @@
 # Coupler benchmarks: bulk transport (memcpy vs ZeroMQ ipc) and the exchange time per coupled step
 # between two dummies at 20k interface vertices (exchange.py).
 add_executable(bench_transport bench_transport.cpp)
-target_link_libraries(bench_transport PRIVATE PkgConfig::ZMQ)
+target_link_libraries(bench_transport PRIVATE PkgConfig::ZMQ celeris_wire)
 target_include_directories(bench_transport PRIVATE ${CPPZMQ_INCLUDE})

@@ -1,7 +1,10 @@
 // Is ZeroMQ ipc fast enough for the coupler's bulk arrays, or would shared memory pay?
 // Measures, on this machine: memcpy bandwidth (in cache and out of cache), and a ROUTER/DEALER
 // pair over ipc:// between two processes (the daemon/participant arrangement): one-way bulk
-// throughput for message sizes of the coupled step, and the round-trip time of a small message.
+// throughput for message sizes of the coupled step, and the round-trip time of a small message;
+// then the same through a shared segment as coupling.bulk: shm sends them (docs/protocol.md §7:
+// the sender writes the array into the segment, ZeroMQ carries the header frame, the receiver
+// decodes it and checks the descriptors; neither receiver reads the payload's bytes).
 //   bench_transport [--quick]
 #include <sys/wait.h>
 #include <unistd.h>
@@ -10,9 +13,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
+#include <algorithm>
 #include <string>
 #include <vector>
 #include <zmq.hpp>
+
+#include "adapters/src/shm.hpp"
+#include "adapters/src/wire.hpp"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -32,17 +40,33 @@ double memcpyBandwidth(size_t bytes, int reps) {
   return bytes * double(reps) / s / 1e9;
 }
 
-/// Child: a DEALER that answers every message with a 1-byte ack.
+/// Child: a DEALER that answers every message with a 1-byte ack. A message "shm <fd> <token>"
+/// opens the parent's segment; after it, messages are Celeris messages decoded against it.
 void echoChild(const std::string& ep) {
   zmq::context_t ctx(1);
   zmq::socket_t s(ctx, zmq::socket_type::dealer);
   s.set(zmq::sockopt::routing_id, "peer");
   s.connect(ep);
   s.send(zmq::str_buffer("hello"));
+  std::unique_ptr<celeris::wire::SegmentReader> reader;
   while (true) {
-    zmq::message_t m;
-    if (!s.recv(m)) continue;
+    std::vector<zmq::message_t> frames;
+    do {
+      frames.emplace_back();
+      if (!s.recv(frames.back())) frames.pop_back();
+    } while (frames.empty() || frames.back().more());
+    const zmq::message_t& m = frames[0];
     if (m.size() == 4 && std::memcmp(m.data(), "quit", 4) == 0) break;
+    if (m.size() > 4 && std::memcmp(m.data(), "shm ", 4) == 0) {
+      const std::string t = m.to_string();
+      const int fd = std::atoi(t.c_str() + 4);
+      const std::string token = t.substr(t.rfind(' ') + 1);
+      reader = std::make_unique<celeris::wire::SegmentReader>(
+          celeris::wire::Segment::open(getppid(), fd, token));
+    } else if (reader) {
+      auto msg = celeris::wire::Message::decode(std::move(frames), reader.get());
+      (void)msg;
+    }
     s.send(zmq::str_buffer("a"));
   }
 }
@@ -90,6 +114,52 @@ int main(int argc, char** argv) {
     const double gbs = kb * 1024.0 / (t - rtt) / 1e9;
     std::printf("  %6zu KiB: %8.1f us per message, %5.2f GB/s (after the round trip)\n", kb, t * 1e6,
                 gbs);
+  }
+  // the same payloads through a shared segment: one memcpy into the segment, a header frame
+  auto seg    = celeris::wire::Segment::create("bench", celeris::wire::Segment::kHeaderBytes);
+  auto writer = std::make_shared<celeris::wire::SegmentWriter>(seg);
+  {
+    const std::string hello = "shm " + std::to_string(seg->fd()) + " " + seg->token();
+    r.send(zmq::str_buffer("peer"), zmq::send_flags::sndmore);
+    r.send(zmq::buffer(hello), zmq::send_flags::none);
+    zmq::message_t rid, ack;
+    (void)r.recv(rid);
+    (void)r.recv(ack);
+  }
+  long step = 0, framed = 0;
+  auto segmentTrip = [&](size_t bytes, int reps) {
+    std::vector<char> payload(bytes, 7);
+    const auto t = Clock::now();
+    for (int i = 0; i < reps; ++i) {
+      celeris::wire::Message msg(celeris::wire::Type::Step);
+      msg.step = ++step;
+      msg.useSegment(writer);
+      void* dst = msg.addRaw("payload", celeris::wire::DType::U8, {bytes});
+      std::memcpy(dst, payload.data(), bytes);
+      framed += msg.segmentArrays() == 0;
+      auto frames = msg.encode();
+      r.send(zmq::str_buffer("peer"), zmq::send_flags::sndmore);
+      for (size_t f = 0; f < frames.size(); ++f) {
+        r.send(frames[f], f + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+      }
+      zmq::message_t rid, ack;
+      (void)r.recv(rid);
+      (void)r.recv(ack);
+    }
+    return since(t) / reps;
+  };
+  std::printf("shared segment (coupling.bulk: shm; array in the segment, header frame by ipc):\n");
+  segmentTrip(64, 50);  // grows the segment
+  const double srtt = segmentTrip(64, quick ? 2000 : 20000);
+  std::printf("  round trip of a 64-byte array: %.1f us\n", srtt * 1e6);
+  for (size_t kb : {64ul, 480ul, 1440ul, 4096ul, 16384ul}) {
+    const int reps = static_cast<int>((quick ? 4e8 : 4e9) / (kb * 1024.0)) + 5;
+    segmentTrip(kb * 1024, 3);  // grows the segment (the first goes by frame), faults pages in
+    framed = 0;
+    const double t = segmentTrip(kb * 1024, reps);
+    if (framed) std::printf("  (%ld of %d messages went by frame)\n", framed, reps);
+    std::printf("  %6zu KiB: %8.1f us per message, %5.2f GB/s (after the round trip)\n", kb,
+                t * 1e6, kb * 1024.0 / std::max(t - srtt, 1e-9) / 1e9);
   }
   r.send(zmq::str_buffer("peer"), zmq::send_flags::sndmore);
   r.send(zmq::str_buffer("quit"));
