@@ -1029,38 +1029,71 @@ inline double smoothstep01(double s) {
   return s * s * (3 - 2 * s);
 }
 
-/// Natural coordinates of x in the trilinear hex of corners X (hex8 order) by Newton's method
-/// from the centre; false when it does not converge (an inverted or badly distorted element, or
-/// x far outside it). Exact after one iteration for a parallelepiped.
-bool inverseMap(const double* X, const double* x, double* xi) noexcept {
+/// The trilinear map of a hex8 as a polynomial in its natural coordinates (r, s, t):
+/// X(r, s, t) = c[0] + r c[1] + s c[2] + t c[3] + rs c[4] + st c[5] + rt c[6] + rst c[7]
+/// (x y z in the first three lanes): from the corners F (hex8 order), c = (1/8) sum_a F_a times
+/// 1, xi_a, eta_a, zeta_a, xi_a eta_a, eta_a zeta_a, xi_a zeta_a, xi_a eta_a zeta_a. Evaluating it
+/// and its derivatives costs a few vector multiply-adds instead of the 8 shape functions.
+struct TrilinearPoly {
+  V4 c[8];
+  TrilinearPoly() = default;
+  explicit TrilinearPoly(const V4* F) { set(F); }
+  void set(const V4* F) {
+    // sums and differences along r, then s, then t (corners 0 1 2 3 counter-clockwise)
+    const V4 p0 = F[0] + F[1], m0 = F[1] - F[0], p1 = F[3] + F[2], m1 = F[2] - F[3];
+    const V4 p2 = F[4] + F[5], m2 = F[5] - F[4], p3 = F[7] + F[6], m3 = F[6] - F[7];
+    // (bottom, top) x (1, eta) for the r-sums and r-differences
+    const V4 a0 = p0 + p1, a1 = p1 - p0, a2 = p2 + p3, a3 = p3 - p2;
+    const V4 b0 = m0 + m1, b1 = m1 - m0, b2 = m2 + m3, b3 = m3 - m2;
+    c[0] = 0.125 * (a0 + a2);  // 1
+    c[1] = 0.125 * (b0 + b2);  // r
+    c[2] = 0.125 * (a1 + a3);  // s
+    c[3] = 0.125 * (a2 - a0);  // t
+    c[4] = 0.125 * (b1 + b3);  // rs
+    c[5] = 0.125 * (a3 - a1);  // st
+    c[6] = 0.125 * (b2 - b0);  // rt
+    c[7] = 0.125 * (b3 - b1);  // rst
+  }
+  V4 at(double r, double s, double t) const {
+    return c[0] + r * (c[1] + s * c[4]) + s * c[2] + t * (c[3] + s * c[5] + r * (c[6] + s * c[7]));
+  }
+};
+
+typedef long V4i __attribute__((vector_size(32)));
+inline V4 cross(V4 a, V4 b) {
+  const V4i yzx = {1, 2, 0, 3}, zxy = {2, 0, 1, 3};
+  return __builtin_shuffle(a, yzx) * __builtin_shuffle(b, zxy) -
+         __builtin_shuffle(a, zxy) * __builtin_shuffle(b, yzx);
+}
+inline double dot3(V4 a, V4 b) {
+  const V4 p = a * b;
+  return p[0] + p[1] + p[2];
+}
+
+/// Natural coordinates of x in the trilinear hex `X` by Newton's method from the centre; false
+/// when it does not converge (an inverted or badly distorted element, or x far outside it).
+/// Exact after one iteration for a parallelepiped.
+inline bool inverseMap(const TrilinearPoly& X, const double* x, double* xi) noexcept {
   double r = 0, s = 0, t = 0;
+  const V4* c = X.c;
+  const V4 c0x = c[0] - V4{x[0], x[1], x[2], 0.0};
+  // the residual and the Jacobian's columns at the centre (r = s = t = 0)
+  V4 f = c0x, J0 = c[1], J1 = c[2], J2 = c[3];
   for (int it = 0; it < 12; ++it) {
-    double f[3] = {-x[0], -x[1], -x[2]}, J[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-    for (int a = 0; a < 8; ++a) {
-      const double pr = 1 + kXi[a] * r, ps = 1 + kEta[a] * s, pt = 1 + kZeta[a] * t;
-      const double N = 0.125 * pr * ps * pt;
-      const double dr = 0.125 * kXi[a] * ps * pt, ds = 0.125 * kEta[a] * pr * pt,
-                   dt = 0.125 * kZeta[a] * pr * ps;
-      for (int d = 0; d < 3; ++d) {
-        f[d] += N * X[3 * a + d];
-        J[d][0] += dr * X[3 * a + d];
-        J[d][1] += ds * X[3 * a + d];
-        J[d][2] += dt * X[3 * a + d];
-      }
+    if (it > 0) {
+      const double rs = r * s, st = s * t, rt = r * t;
+      f  = c0x + r * c[1] + s * c[2] + t * c[3] + rs * c[4] + st * c[5] + rt * c[6] +
+           (rs * t) * c[7];
+      J0 = c[1] + s * c[4] + t * c[6] + st * c[7];  // dX/dr
+      J1 = c[2] + r * c[4] + t * c[5] + rt * c[7];  // dX/ds
+      J2 = c[3] + s * c[5] + r * c[6] + rs * c[7];  // dX/dt
     }
-    // solve J dxi = -f (Cramer)
-    const double c00 = J[1][1] * J[2][2] - J[1][2] * J[2][1];
-    const double c01 = J[1][2] * J[2][0] - J[1][0] * J[2][2];
-    const double c02 = J[1][0] * J[2][1] - J[1][1] * J[2][0];
-    const double det = J[0][0] * c00 + J[0][1] * c01 + J[0][2] * c02;
+    // solve J dxi = -f: the rows of J^-1 are the columns' cross products over det J
+    const V4 bc = cross(J1, J2), ca = cross(J2, J0), ab = cross(J0, J1);
+    const double det = dot3(J0, bc);
     if (!(std::fabs(det) > 0)) return false;
-    const double inv = 1.0 / det;
-    const double d0 = -(f[0] * c00 + f[1] * (J[0][2] * J[2][1] - J[0][1] * J[2][2]) +
-                        f[2] * (J[0][1] * J[1][2] - J[0][2] * J[1][1])) * inv;
-    const double d1 = -(f[0] * c01 + f[1] * (J[0][0] * J[2][2] - J[0][2] * J[2][0]) +
-                        f[2] * (J[0][2] * J[1][0] - J[0][0] * J[1][2])) * inv;
-    const double d2 = -(f[0] * c02 + f[1] * (J[0][1] * J[2][0] - J[0][0] * J[2][1]) +
-                        f[2] * (J[0][0] * J[1][1] - J[0][1] * J[1][0])) * inv;
+    const double inv = -1.0 / det;
+    const double d0 = dot3(bc, f) * inv, d1 = dot3(ca, f) * inv, d2 = dot3(ab, f) * inv;
     r += d0, s += d1, t += d2;
     if (!(std::fabs(r) < 4 && std::fabs(s) < 4 && std::fabs(t) < 4)) return false;
     if (std::fabs(d0) + std::fabs(d1) + std::fabs(d2) < 1e-12) {
@@ -1070,6 +1103,8 @@ bool inverseMap(const double* X, const double* x, double* xi) noexcept {
   }
   return false;
 }
+
+inline double clamp1(double v) { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v); }
 }  // namespace
 
 void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
@@ -1077,43 +1112,47 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
                        double v_shift, double* weight, double* target, double* scratch) noexcept {
   const long nn = w.nodes();
   const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
+  const long ny = w.nn[0], nz = w.nn[0] * w.nn[1];
   const double hmin  = std::fmin(g.h[0], std::fmin(g.h[1], g.h[2]));
   const double delta = 0.5 * hmin;  // the weight's ramp outside the surface
   // 1. the nodes to locate: those with some body in their cells (scratch = distance to the
-  //    body: inf until located; -1 for the others)
-  for (long k = 0; k < w.nn[2]; ++k) {
-    for (long j = 0; j < w.nn[1]; ++j) {
-      for (long i = 0; i < w.nn[0]; ++i) {
-        const long n = i + w.nn[0] * (j + w.nn[1] * k);
-        bool touched = false;
-        for (int c = 0; c < 8 && !touched; ++c) {
-          const long li = i - 1 + (c & 1), lj = j - 1 + ((c >> 1) & 1), lk = k - 1 + ((c >> 2) & 1);
-          if (li < 0 || lj < 0 || lk < 0 || li >= w.nc[0] || lj >= w.nc[1] || lk >= w.nc[2]) continue;
-          touched = w.fraction[li + sy * lj + sz * lk] > 0;
-        }
-        scratch[n] = touched ? INFINITY : -1.0;
-        weight[n]  = 0;
-        for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
+  //    body: inf until located; -1 for the others): the 8 nodes of every cell with a fraction
+  std::fill(scratch, scratch + nn, -1.0);
+  std::fill(weight, weight + nn, 0.0);
+  std::fill(target, target + 3 * nn, 0.0);
+  long pending = 0;  // nodes to locate
+  for (long k = 0; k < w.nc[2]; ++k) {
+    for (long j = 0; j < w.nc[1]; ++j) {
+      const double* fr = w.fraction + sy * j + sz * k;
+      const long row = ny * j + nz * k;
+      for (long i = 0; i < w.nc[0]; ++i) {
+        if (!(fr[i] > 0)) continue;
+        const long n0 = row + i;
+        const long nd[8] = {n0, n0 + 1, n0 + ny, n0 + ny + 1, n0 + nz, n0 + nz + 1,
+                            n0 + nz + ny, n0 + nz + ny + 1};
+        for (int c = 0; c < 8; ++c) scratch[nd[c]] = INFINITY;
       }
     }
   }
+  for (long n = 0; n < nn; ++n) pending += scratch[n] > 0;
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
   //    element's box first (most are inside it: located once), then the boxes grown by delta
   //    for the nodes still outside, skipping an element whose box is farther than the best
-  //    distance so far (the clamped point lies in the element, hence in its box)
-  for (int pass = 0; pass < 2; ++pass) {
+  //    distance so far (the clamped point lies in the element, hence in its box). Each node
+  //    sees the elements in the same order whatever the loops around it.
+  for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
     for (size_t e = 0; e < n_elem; ++e) {
       if (alive && !alive[e]) continue;
-      double X[24], lo[3] = {INFINITY, INFINITY, INFINITY},
-                    hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+      V4 X[8];
+      double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
       for (int c = 0; c < 8; ++c) {
         const double* p = x + 3 * hex8[8 * e + c];
+        X[c] = V4{p[0], p[1], p[2], 0.0};
         for (int d = 0; d < 3; ++d) {
-          X[3 * c + d] = p[d];
-          lo[d]        = std::fmin(lo[d], p[d]);
-          hi[d]        = std::fmax(hi[d], p[d]);
+          lo[d] = p[d] < lo[d] ? p[d] : lo[d];
+          hi[d] = p[d] > hi[d] ? p[d] : hi[d];
         }
       }
       long r0[3], r1[3];
@@ -1126,38 +1165,50 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
         empty = empty || r1[d] < r0[d];
       }
       if (empty) continue;
+      const TrilinearPoly XP(X);
+      bool loaded = false;  // the velocity's polynomial (formed for the first node located)
+      TrilinearPoly VP;
       for (long gk = r0[2]; gk <= r1[2]; ++gk) {
         for (long gj = r0[1]; gj <= r1[1]; ++gj) {
+          const long row = ny * (gj - w.lo[1]) + nz * (gk - w.lo[2]) - w.lo[0];
           for (long gi = r0[0]; gi <= r1[0]; ++gi) {
-            const long n = w.node(gi, gj, gk);
-            if (n < 0 || !(scratch[n] > 0)) continue;  // not to locate, or found inside already
+            const long n = row + gi;
+            if (!(scratch[n] > 0)) continue;  // not to locate, or found inside already
             const double xn[3] = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
                                   g.lower[2] + gk * g.h[2]};
             double db = 0;  // distance to the element's box
             for (int d = 0; d < 3; ++d) {
-              const double o = std::fmax(std::fmax(lo[d] - xn[d], xn[d] - hi[d]), 0.0);
+              const double b = lo[d] - xn[d], t = xn[d] - hi[d];
+              const double m = b > t ? b : t;
+              const double o = m > 0 ? m : 0.0;
               db += o * o;
             }
             if (db > 0 && std::sqrt(db) >= scratch[n]) continue;
             double xi[3];
-            if (!inverseMap(X, xn, xi)) continue;  // another element is nearer
-            for (int d = 0; d < 3; ++d) xi[d] = std::fmax(-1.0, std::fmin(1.0, xi[d]));
-            double xc[3] = {0, 0, 0}, vc[3] = {0, 0, 0};
-            for (int c = 0; c < 8; ++c) {
-              const double N = 0.125 * (1 + kXi[c] * xi[0]) * (1 + kEta[c] * xi[1]) *
-                               (1 + kZeta[c] * xi[2]);
-              const int64_t b = hex8[8 * e + c];
-              for (int d = 0; d < 3; ++d) {
-                xc[d] += N * x[3 * b + d];
-                vc[d] += N * (v[3 * b + d] + v_shift * a[3 * b + d]);
+            if (!inverseMap(XP, xn, xi)) continue;  // another element is nearer
+            for (int d = 0; d < 3; ++d) xi[d] = clamp1(xi[d]);
+            if (!loaded) {
+              V4 VV[8];
+              for (int c = 0; c < 8; ++c) {
+                const int64_t b = hex8[8 * e + c];
+                const double* vb = v + 3 * b;
+                const double* ab = a + 3 * b;
+                VV[c] = V4{vb[0] + v_shift * ab[0], vb[1] + v_shift * ab[1],
+                           vb[2] + v_shift * ab[2], 0.0};
               }
+              VP.set(VV);
+              loaded = true;
             }
+            // the element's point and the body's velocity there (the same trilinear map)
+            const V4 xc = XP.at(xi[0], xi[1], xi[2]);
+            const V4 vc = VP.at(xi[0], xi[1], xi[2]);
             double dd = std::sqrt((xc[0] - xn[0]) * (xc[0] - xn[0]) +
                                   (xc[1] - xn[1]) * (xc[1] - xn[1]) +
                                   (xc[2] - xn[2]) * (xc[2] - xn[2]));
             if (dd <= 1e-12 * hmin) dd = 0;
             if (dd < scratch[n]) {
               scratch[n] = dd;
+              if (dd == 0) --pending;
               for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
             }
           }
