@@ -1141,15 +1141,24 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
   //    for the nodes still outside, skipping an element whose box is farther than the best
   //    distance so far (the clamped point lies in the element, hence in its box). Each node
   //    sees the elements in the same order whatever the loops around it.
+  // in the second pass, which node planes (x, y, z) hold a node still to locate: an element
+  // whose grown box misses them in one direction has nothing to do (held in `weight`, which
+  // step 3 writes, when it has room for the three directions)
+  double* plane[3] = {nullptr, nullptr, nullptr};
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
+    if (pass == 1 && nn >= w.nn[0] + w.nn[1] + w.nn[2]) {
+      plane[0] = weight, plane[1] = weight + w.nn[0], plane[2] = weight + w.nn[0] + w.nn[1];
+      for (long k = 0; k < w.nn[2]; ++k)
+        for (long j = 0; j < w.nn[1]; ++j)
+          for (long i = 0; i < w.nn[0]; ++i)
+            if (scratch[i + ny * j + nz * k] > 0) plane[0][i] = plane[1][j] = plane[2][k] = 1;
+    }
     for (size_t e = 0; e < n_elem; ++e) {
       if (alive && !alive[e]) continue;
-      V4 X[8];
       double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
       for (int c = 0; c < 8; ++c) {
         const double* p = x + 3 * hex8[8 * e + c];
-        X[c] = V4{p[0], p[1], p[2], 0.0};
         for (int d = 0; d < 3; ++d) {
           lo[d] = p[d] < lo[d] ? p[d] : lo[d];
           hi[d] = p[d] > hi[d] ? p[d] : hi[d];
@@ -1163,8 +1172,18 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
         r0[d] = std::max<long>(w.lo[d], static_cast<long>(a0));
         r1[d] = std::min<long>(w.hi[d], static_cast<long>(a1));
         empty = empty || r1[d] < r0[d];
+        if (plane[d] && !empty) {
+          bool any = false;
+          for (long i = r0[d]; i <= r1[d] && !any; ++i) any = plane[d][i - w.lo[d]] != 0;
+          empty = !any;
+        }
       }
       if (empty) continue;
+      V4 X[8];
+      for (int c = 0; c < 8; ++c) {
+        const double* p = x + 3 * hex8[8 * e + c];
+        X[c] = V4{p[0], p[1], p[2], 0.0};
+      }
       const TrilinearPoly XP(X);
       bool loaded = false;  // the velocity's polynomial (formed for the first node located)
       TrilinearPoly VP;
@@ -1216,6 +1235,7 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
       }
     }
   }
+  if (plane[0]) std::fill(weight, weight + w.nn[0] + w.nn[1] + w.nn[2], 0.0);
   // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
   for (long n = 0; n < nn; ++n) {
     const double dist = scratch[n];
