@@ -88,37 +88,63 @@ inline double hexVolume(const double (*P)[3]) {
 }
 
 namespace {
-/// Trilinear interpolation of the 8 corner values F (hex8 order) onto the tensor lattice of
-/// natural coordinates p[0..N-1] (in [0, 1]) per direction: out[i + N (j + N k)]. One pass of
-/// linear interpolation per direction (x, then y, then z).
-template <int N>
-inline void trilinearLattice(const double (*F)[3], const double* p, double (*out)[3]) {
-  static constexpr int kNode[2][2][2] = {{{0, 1}, {3, 2}}, {{4, 5}, {7, 6}}};  // [z][y][x]
-  for (int d = 0; d < 3; ++d) {
-    double ex[2][2][N];
-    for (int bz = 0; bz < 2; ++bz)
-      for (int by = 0; by < 2; ++by) {
-        const double c0 = F[kNode[bz][by][0]][d], c1 = F[kNode[bz][by][1]][d];
-        for (int i = 0; i < N; ++i) ex[bz][by][i] = c0 + p[i] * (c1 - c0);
-      }
-    double ey[2][N][N];
-    for (int bz = 0; bz < 2; ++bz)
-      for (int j = 0; j < N; ++j)
-        for (int i = 0; i < N; ++i) ey[bz][j][i] = ex[bz][0][i] + p[j] * (ex[bz][1][i] - ex[bz][0][i]);
-    for (int k = 0; k < N; ++k)
-      for (int j = 0; j < N; ++j)
-        for (int i = 0; i < N; ++i)
-          out[i + N * (j + N * k)][d] = ey[0][j][i] + p[k] * (ey[1][j][i] - ey[0][j][i]);
-  }
+typedef long V4i __attribute__((vector_size(32)));
+inline V4 abs4(V4 v) {
+  const V4i m = reinterpret_cast<V4i&>(v) & 0x7fffffffffffffffL;
+  return reinterpret_cast<const V4&>(m);
+}
+inline V4 load3(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
+inline void store3(double* p, V4 v) { p[0] = v[0], p[1] = v[1], p[2] = v[2]; }
+
+/// Exact volume of a trilinear hexahedron from its corners (x y z in the first three lanes):
+/// hexVolume() with the corner differences formed as vectors (the same sums per component).
+inline double hexVolume4(const V4* P) {
+  const V4 a1 = (P[3] - P[1]) + (P[7] - P[2]), b1 = P[6] - P[3], c1 = P[2] - P[0];
+  const V4 a2 = (P[4] - P[3]) + (P[5] - P[7]), b2 = P[6] - P[4], c2 = P[7] - P[0];
+  const V4 a3 = (P[1] - P[4]) + (P[2] - P[5]), b3 = P[6] - P[1], c3 = P[5] - P[0];
+  auto triple = [](const V4& a, const V4& b, const V4& c) {
+    return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) +
+           a[2] * (b[0] * c[1] - b[1] * c[0]);
+  };
+  return (triple(a1, b1, c1) + triple(a2, b2, c2) + triple(a3, b3, c3)) / 12.0;
 }
 
-/// sampleBody() for a compile-time k (the loops unroll; no per-element setup).
+/// Trilinear interpolation of the 8 corner values F (hex8 order; x y z in the lanes) onto the
+/// tensor lattice of natural coordinates p[0..N-1] (in [0, 1]) per direction: out[i + N (j +
+/// N k)]. One pass of linear interpolation per direction (x, then y, then z).
+template <int N>
+inline void trilinearLattice(const V4* F, const double* p, V4* out) {
+  static constexpr int kNode[2][2][2] = {{{0, 1}, {3, 2}}, {{4, 5}, {7, 6}}};  // [z][y][x]
+  V4 ex[2][2][N];
+  for (int bz = 0; bz < 2; ++bz)
+    for (int by = 0; by < 2; ++by) {
+      const V4 c0 = F[kNode[bz][by][0]], c1 = F[kNode[bz][by][1]];
+      for (int i = 0; i < N; ++i) ex[bz][by][i] = c0 + p[i] * (c1 - c0);
+    }
+  V4 ey[2][N][N];
+  for (int bz = 0; bz < 2; ++bz)
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i) ey[bz][j][i] = ex[bz][0][i] + p[j] * (ex[bz][1][i] - ex[bz][0][i]);
+  for (int k = 0; k < N; ++k)
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i)
+        out[i + N * (j + N * k)] = ey[0][j][i] + p[k] * (ey[1][j][i] - ey[0][j][i]);
+}
+
+/// sampleBody() for a compile-time k (the loops unroll; no per-element setup). Positions,
+/// velocities and accelerations are vectors (x y z, 0): every component gets the operations of
+/// a scalar loop over the components, in the same order.
+/// The sample arrays do not overlap each other or the inputs (__restrict: without it the
+/// compiler re-checked their overlap for every sample, about 350 instructions each).
 template <int K>
-size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* hex8,
-                   const uint8_t* alive, const double* x, const double* v, const double* a,
-                   const double* elem_stress, const double* elem_density, double v_shift,
-                   double* sx, double* sw, double* sv, double* sa, double* srho, double* ssig, int64_t* selem,
-                   KernelCounts& counts, double* sext) noexcept {
+size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* __restrict hex8,
+                   const uint8_t* __restrict alive, const double* __restrict x,
+                   const double* __restrict v, const double* __restrict a,
+                   const double* __restrict elem_stress, const double* __restrict elem_density,
+                   double v_shift, double* __restrict sx, double* __restrict sw,
+                   double* __restrict sv, double* __restrict sa, double* __restrict srho,
+                   double* __restrict ssig, int64_t* __restrict selem, KernelCounts& counts,
+                   double* __restrict sext) noexcept {
   constexpr int M = K + 1;
   // The trilinear map restricted to a sub-cube is again trilinear: each sub-cell is the hex8
   // of its 8 mapped corners, so its exact volume is hexVolume() of them and its centre the
@@ -129,24 +155,21 @@ size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* 
   double node_t[M], centre_t[K];
   for (int p = 0; p < M; ++p) node_t[p] = static_cast<double>(p) / K;
   for (int p = 0; p < K; ++p) centre_t[p] = (p + 0.5) / K;
-  double LX[M * M * M][3], CV[K * K * K][3], CA[K * K * K][3];
+  V4 LX[M * M * M], CV[K * K * K], CA[K * K * K];
   size_t q = q_begin;
   for (size_t e = e_begin; e < e_end; ++e) {
     if (alive && !alive[e]) continue;
-    double X[8][3], V[8][3], A[8][3];
+    V4 X[8], V[8], A[8];
     for (int n = 0; n < 8; ++n) {
       const int64_t id = hex8[8 * e + n];
-      for (int d = 0; d < 3; ++d) {
-        X[n][d] = x[3 * id + d];
-        V[n][d] = v[3 * id + d];
-        A[n][d] = a[3 * id + d];
-      }
+      X[n] = load3(x + 3 * id);
+      V[n] = load3(v + 3 * id);
+      A[n] = load3(a + 3 * id);
     }
     if constexpr (K == 1) {
       // the lattice is the element's own corners (lattice order: x fastest)
       static constexpr int kCorner[8] = {0, 1, 3, 2, 4, 5, 7, 6};
-      for (int n = 0; n < 8; ++n)
-        for (int d = 0; d < 3; ++d) LX[n][d] = X[kCorner[n]][d];
+      for (int n = 0; n < 8; ++n) LX[n] = X[kCorner[n]];
     } else {
       trilinearLattice<M>(X, node_t, LX);
     }
@@ -159,31 +182,25 @@ size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* 
         for (int p = 0; p < K; ++p, ++q) {
           const int c0 = p + M * (r + M * s);  // the sub-cell's corner (0, 0, 0)
           constexpr int kOff[8] = {0, 1, M + 1, M, M * M, M * M + 1, M * M + M + 1, M * M + M};
-          double P[8][3];
-          for (int n = 0; n < 8; ++n)
-            for (int d = 0; d < 3; ++d) P[n][d] = LX[c0 + kOff[n]][d];
-          const double vol = hexVolume(P);
+          V4 P[8];
+          for (int n = 0; n < 8; ++n) P[n] = LX[c0 + kOff[n]];
+          const double vol = hexVolume4(P);
           if (!(vol > 0)) {
             ++counts.bad_volume;
             if (counts.first_bad < 0) counts.first_bad = static_cast<long>(e);
           }
           const int cc = p + K * (r + K * s);
-          for (int d = 0; d < 3; ++d) {
-            double xs = 0;
-            for (int n = 0; n < 8; ++n) xs += P[n][d];
-            sx[3 * q + d] = 0.125 * xs;
-            sv[3 * q + d] = CV[cc][d] + v_shift * CA[cc][d];
-            sa[3 * q + d] = CA[cc][d];
-            if (sext) {
-              // |mean(+face) - mean(-face)| along each local direction, summed
-              const double ex = 0.25 * ((P[1][d] + P[2][d] + P[5][d] + P[6][d]) -
-                                        (P[0][d] + P[3][d] + P[4][d] + P[7][d]));
-              const double ey = 0.25 * ((P[2][d] + P[3][d] + P[6][d] + P[7][d]) -
-                                        (P[0][d] + P[1][d] + P[4][d] + P[5][d]));
-              const double ez = 0.25 * ((P[4][d] + P[5][d] + P[6][d] + P[7][d]) -
-                                        (P[0][d] + P[1][d] + P[2][d] + P[3][d]));
-              sext[3 * q + d] = std::fabs(ex) + std::fabs(ey) + std::fabs(ez);
-            }
+          V4 xs = {0, 0, 0, 0};
+          for (int n = 0; n < 8; ++n) xs += P[n];
+          store3(sx + 3 * q, 0.125 * xs);
+          store3(sv + 3 * q, CV[cc] + v_shift * CA[cc]);
+          store3(sa + 3 * q, CA[cc]);
+          if (sext) {
+            // |mean(+face) - mean(-face)| along each local direction, summed
+            const V4 ex = 0.25 * ((P[1] + P[2] + P[5] + P[6]) - (P[0] + P[3] + P[4] + P[7]));
+            const V4 ey = 0.25 * ((P[2] + P[3] + P[6] + P[7]) - (P[0] + P[1] + P[4] + P[5]));
+            const V4 ez = 0.25 * ((P[4] + P[5] + P[6] + P[7]) - (P[0] + P[1] + P[2] + P[3]));
+            store3(sext + 3 * q, abs4(ex) + abs4(ey) + abs4(ez));
           }
           sw[q]   = vol;
           srho[q] = rho;
@@ -1059,7 +1076,6 @@ struct TrilinearPoly {
   }
 };
 
-typedef long V4i __attribute__((vector_size(32)));
 inline V4 cross(V4 a, V4 b) {
   const V4i yzx = {1, 2, 0, 3}, zxy = {2, 0, 1, 3};
   return __builtin_shuffle(a, yzx) * __builtin_shuffle(b, zxy) -
