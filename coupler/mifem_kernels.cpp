@@ -267,14 +267,16 @@ inline long overlap1(const GridGeom& g, int d, double x, double e, long& first, 
   long count = i1 >= i0 ? i1 - i0 + 1 : 0;
   if (count > kMaxSpan) count = kMaxSpan, lost = true;
   const double inv_len = 1.0 / (b - a);
-  for (long i = 0; i < count; ++i) {
-    const long gi = i0 + i;
-    // the part of [a, b] in [gi, gi + 1], widened to the outside at the grid's faces
-    // (plain comparisons: std::fmax/fmin are library calls without -ffast-math)
-    const double cl = static_cast<double>(gi), ch = static_cast<double>(gi + 1);
-    const double lo = gi == 0 ? a : (a > cl ? a : cl);
-    const double hi = gi == n - 1 ? b : (b < ch ? b : ch);
-    f[i] = hi > lo ? (hi - lo) * inv_len : 0.0;
+  // the part of [a, b] in [gi, gi + 1], widened to the outside at the grid's faces: [a, i0 + 1]
+  // in the first cell (i0 = floor(a) or the clamped 0 > a), [i1, b] in the last (i1 = floor(b)
+  // or the clamped n - 1 < b), the whole cell (length exactly 1) in between
+  if (count == 1) {
+    f[0] = b > a ? (b - a) * inv_len : 0.0;
+  } else if (count > 1) {
+    f[0] = (static_cast<double>(i0 + 1) - a) * inv_len;
+    for (long i = 1; i + 1 < count; ++i) f[i] = inv_len;
+    const double cl = static_cast<double>(i0 + count - 1);
+    f[count - 1] = b > cl ? (b - cl) * inv_len : 0.0;
   }
   return count;
 }
