@@ -90,8 +90,7 @@ inline double hexVolume(const double (*P)[3]) {
 namespace {
 typedef long V4i __attribute__((vector_size(32)));
 inline V4 abs4(V4 v) {
-  const V4i m = reinterpret_cast<V4i&>(v) & 0x7fffffffffffffffL;
-  return reinterpret_cast<const V4&>(m);
+  return __builtin_bit_cast(V4, __builtin_bit_cast(V4i, v) & 0x7fffffffffffffffL);
 }
 inline V4 load3(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
 inline void store3(double* p, V4 v) { p[0] = v[0], p[1] = v[1], p[2] = v[2]; }
@@ -1204,7 +1203,7 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
       }
       const TrilinearPoly XP(X);
       bool loaded = false;  // the velocity's polynomial (formed for the first node located)
-      TrilinearPoly VP;
+      TrilinearPoly VP{};
       for (long gk = r0[2]; gk <= r1[2]; ++gk) {
         for (long gj = r0[1]; gj <= r1[1]; ++gj) {
           const long row = ny * (gj - w.lo[1]) + nz * (gk - w.lo[2]) - w.lo[0];
