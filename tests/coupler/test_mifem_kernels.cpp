@@ -857,6 +857,56 @@ TEST(MifemKernels, InterfaceVelocityIsTheBodysOnAndInsideItsSurfaceAndContinuous
   EXPECT_LT(band1, 1e-9);
 }
 
+TEST(MifemKernels, InterfaceVelocityOfAWarpedBodyIsItsAffineVelocityFieldAtTheNodes) {
+  // warped elements (interior nodes moved by up to 0.3 of an element: no parallelepipeds, so
+  // Newton's inverse map needs several iterations) carrying an affine velocity field, which the
+  // isoparametric hex8 reproduces exactly: at every node with weight 1 (on or inside the body)
+  // the target is the field at the node itself
+  const GridGeom g = grid();
+  const double A[3][3] = {{1.5, -2.0, 0.4}, {0.7, -1.1, 2.2}, {-0.3, 0.9, 1.3}};
+  const double b[3] = {-3.0, 6.0, 1.5}, acc[3] = {-2e2, 4e2, 1e3}, vs = 2e-4;
+  const double lo[3] = {-0.43, -0.31, -0.22}, hi[3] = {0.37, 0.29, 0.24};
+  BoxMesh m(lo, hi, 6, 5, 4, 0.3, 7);
+  Win win(g);
+  std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems(), 0),
+      rho(m.elems(), 2700);
+  for (size_t i = 0; i < m.nodes(); ++i) {
+    for (int d = 0; d < 3; ++d) {
+      v[3 * i + d] = b[d] + A[d][0] * m.x[3 * i] + A[d][1] * m.x[3 * i + 1] +
+                     A[d][2] * m.x[3 * i + 2];
+      a[3 * i + d] = acc[d];
+    }
+  }
+  KernelCounts c;
+  Samples s = sample(m, v, a, es, rho, 2, c);
+  depositBody(g, win.w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
+              s.sig.data(), s.ext.data(), c);
+  const long nn = win.w.nodes();
+  std::vector<double> wgt(nn, -1), tgt(3 * nn, 0), scratch(nn);
+  interfaceVelocity(g, win.w, m.elems(), m.hex.data(), nullptr, m.x.data(), v.data(), a.data(),
+                    vs, wgt.data(), tgt.data(), scratch.data());
+  long n_in = 0, n_ramp = 0;
+  double worst = 0;
+  for (long n = 0; n < nn; ++n) {
+    EXPECT_GE(wgt[n], 0.0);
+    EXPECT_LE(wgt[n], 1.0);
+    if (wgt[n] > 0 && wgt[n] < 1) ++n_ramp;
+    if (wgt[n] != 1.0) continue;
+    ++n_in;
+    double x[3];
+    win.nodePos(g, n, x);
+    for (int d = 0; d < 3; ++d) {
+      const double e = b[d] + A[d][0] * x[0] + A[d][1] * x[1] + A[d][2] * x[2] + vs * acc[d];
+      worst = std::max(worst, std::abs(tgt[3 * n + d] - e));
+    }
+  }
+  std::printf("warped body: %ld nodes with weight 1 (target error %.2e m/s), %ld in the ramp\n",
+              n_in, worst, n_ramp);
+  EXPECT_GT(n_in, 100);
+  EXPECT_GT(n_ramp, 10);
+  EXPECT_LT(worst, 1e-9);
+}
+
 // --- the threads' parts (coupling.threads, coupler/mifem.cpp) --------------------------------------
 
 TEST(Workers, RunCallsEveryPartOnceAndWaitsForAll) {
