@@ -88,10 +88,22 @@ public:
       // the body's velocity at the time level of the force (v + v_shift a): under css its
       // v^{n+1/2} for the background's t^{n+1} (half a step behind, as the scheme's traction),
       // under css-offset v^{n+1/2} from v^{n-1/2} + dt a^{n-1}, the background's new level
-      interfaceVelocity(bg.geom, w, body.elems(), body.hex8.data(), body.alive.data(),
-                        body.x.data(), body.v.data(), body.a.data(), v_shift,
-                        bg.node_pin_weight.data(), bg.node_pin_velocity.data(),
-                        bg.pin_scratch.data());
+      // the nodes in nt ranges along the window's longest direction, each part with its own
+      // scratch for the node planes (every node gets the same values whatever the parts)
+      const int nt = workers_.size();
+      int axis = 0;
+      for (int d = 1; d < 3; ++d) axis = w.nn[d] > w.nn[axis] ? d : axis;
+      const size_t np = static_cast<size_t>(w.nn[0] + w.nn[1] + w.nn[2]);
+      planes_.resize(np * static_cast<size_t>(nt));
+      workers_.run([&](int t) {
+        size_t i0, i1;
+        splitRange(static_cast<size_t>(w.nn[axis]), t, nt, i0, i1);
+        interfaceVelocityNodes(bg.geom, w, axis, static_cast<long>(i0), static_cast<long>(i1),
+                               body.elems(), body.hex8.data(), body.alive.data(), body.x.data(),
+                               body.v.data(), body.a.data(), v_shift, bg.node_pin_weight.data(),
+                               bg.node_pin_velocity.data(), bg.pin_scratch.data(),
+                               planes_.data() + np * static_cast<size_t>(t));
+      });
     }
     if (cells_) {
       // with pin, a node's share of the direct forcing is scaled by its weight: the nodes the
@@ -286,7 +298,7 @@ private:
   bool background_stress_;  ///< cancel the background's stress (artificial_stress: cancel)
   bool pin_;                ///< interface_velocity: pin
   Workers workers_;
-  std::vector<double> face_force_, bottom_, power_term_;
+  std::vector<double> face_force_, bottom_, power_term_, planes_;
   std::vector<uint8_t> power_used_;
   std::vector<double> memo_stress_[kMaxThreads];
   std::vector<uint8_t> memo_state_[kMaxThreads];

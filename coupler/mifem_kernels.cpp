@@ -1071,7 +1071,11 @@ struct TrilinearPoly {
     c[5] = 0.125 * (a3 - a1);  // st
     c[6] = 0.125 * (b2 - b0);  // rt
     c[7] = 0.125 * (b3 - b1);  // rst
+    const V4 z = {0, 0, 0, 0};
+    const auto nonlinear = (c[4] != z) | (c[5] != z) | (c[6] != z) | (c[7] != z);
+    affine = !(nonlinear[0] | nonlinear[1] | nonlinear[2]);
   }
+  bool affine = false;  ///< c[4..7] exactly 0 (a parallelepiped: the map is affine)
   V4 at(double r, double s, double t) const {
     return c[0] + r * (c[1] + s * c[4]) + s * c[2] + t * (c[3] + s * c[5] + r * (c[6] + s * c[7]));
   }
@@ -1113,7 +1117,8 @@ inline bool inverseMap(const TrilinearPoly& X, const double* x, double* xi) noex
     const double d0 = dot3(bc, f) * inv, d1 = dot3(ca, f) * inv, d2 = dot3(ab, f) * inv;
     r += d0, s += d1, t += d2;
     if (!(std::fabs(r) < 4 && std::fabs(s) < 4 && std::fabs(t) < 4)) return false;
-    if (std::fabs(d0) + std::fabs(d1) + std::fabs(d2) < 1e-12) {
+    // an affine map is solved by the first step (a second would move it by round-off)
+    if (X.affine || std::fabs(d0) + std::fabs(d1) + std::fabs(d2) < 1e-12) {
       xi[0] = r, xi[1] = s, xi[2] = t;
       return true;
     }
@@ -1127,48 +1132,75 @@ inline double clamp1(double v) { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v); }
 void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
                        const uint8_t* alive, const double* x, const double* v, const double* a,
                        double v_shift, double* weight, double* target, double* scratch) noexcept {
-  const long nn = w.nodes();
+  // the whole window; `weight` holds the node planes of the second pass when it has room (it
+  // is written last)
+  const bool room = w.nodes() >= w.nn[0] + w.nn[1] + w.nn[2];
+  interfaceVelocityNodes(g, w, 0, 0, w.nn[0], n_elem, hex8, alive, x, v, a, v_shift, weight,
+                         target, scratch, room ? weight : nullptr);
+}
+
+void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, long n_lo,
+                            long n_hi, size_t n_elem, const int64_t* hex8, const uint8_t* alive,
+                            const double* x, const double* v, const double* a, double v_shift,
+                            double* weight, double* target, double* scratch,
+                            double* planes) noexcept {
   const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
   const long ny = w.nn[0], nz = w.nn[0] * w.nn[1];
   const double hmin  = std::fmin(g.h[0], std::fmin(g.h[1], g.h[2]));
   const double delta = 0.5 * hmin;  // the weight's ramp outside the surface
+  // this call's nodes: local [nlo, nhi) per direction
+  long nlo[3] = {0, 0, 0}, nhi[3] = {w.nn[0], w.nn[1], w.nn[2]};
+  nlo[axis] = std::max(0L, n_lo), nhi[axis] = std::min(w.nn[axis], n_hi);
+  if (nhi[axis] <= nlo[axis]) return;
+  auto forNodes = [&](auto&& f) {
+    for (long k = nlo[2]; k < nhi[2]; ++k)
+      for (long j = nlo[1]; j < nhi[1]; ++j) {
+        const long row = ny * j + nz * k;
+        for (long i = nlo[0]; i < nhi[0]; ++i) f(row + i);
+      }
+  };
   // 1. the nodes to locate: those with some body in their cells (scratch = distance to the
-  //    body: inf until located; -1 for the others): the 8 nodes of every cell with a fraction
-  std::fill(scratch, scratch + nn, -1.0);
-  std::fill(weight, weight + nn, 0.0);
-  std::fill(target, target + 3 * nn, 0.0);
-  long pending = 0;  // nodes to locate
-  for (long k = 0; k < w.nc[2]; ++k) {
-    for (long j = 0; j < w.nc[1]; ++j) {
+  //    body: inf until located; -1 for the others): the nodes of every cell with a fraction
+  forNodes([&](long n) {
+    scratch[n] = -1.0;
+    weight[n]  = 0.0;
+    target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
+  });
+  long clo[3], chi[3];  // the cells with a node of this call
+  for (int d = 0; d < 3; ++d) clo[d] = std::max(0L, nlo[d] - 1), chi[d] = std::min(w.nc[d], nhi[d]);
+  for (long k = clo[2]; k < chi[2]; ++k) {
+    for (long j = clo[1]; j < chi[1]; ++j) {
       const double* fr = w.fraction + sy * j + sz * k;
-      const long row = ny * j + nz * k;
-      for (long i = 0; i < w.nc[0]; ++i) {
+      for (long i = clo[0]; i < chi[0]; ++i) {
         if (!(fr[i] > 0)) continue;
-        const long n0 = row + i;
-        const long nd[8] = {n0, n0 + 1, n0 + ny, n0 + ny + 1, n0 + nz, n0 + nz + 1,
-                            n0 + nz + ny, n0 + nz + ny + 1};
-        for (int c = 0; c < 8; ++c) scratch[nd[c]] = INFINITY;
+        for (int c = 0; c < 8; ++c) {
+          const long ni[3] = {i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)};
+          if (ni[axis] < nlo[axis] || ni[axis] >= nhi[axis]) continue;
+          scratch[ni[0] + ny * ni[1] + nz * ni[2]] = INFINITY;
+        }
       }
     }
   }
-  for (long n = 0; n < nn; ++n) pending += scratch[n] > 0;
+  long pending = 0;  // nodes to locate
+  forNodes([&](long n) { pending += scratch[n] > 0; });
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
   //    element's box first (most are inside it: located once), then the boxes grown by delta
   //    for the nodes still outside, skipping an element whose box is farther than the best
   //    distance so far (the clamped point lies in the element, hence in its box). Each node
-  //    sees the elements in the same order whatever the loops around it.
+  //    sees the elements in the same order whatever the loops around it (and whatever the
+  //    node ranges of the calls).
   // in the second pass, which node planes (x, y, z) hold a node still to locate: an element
-  // whose grown box misses them in one direction has nothing to do (held in `weight`, which
-  // step 3 writes, when it has room for the three directions)
+  // whose grown box misses them in one direction has nothing to do (`planes`, when given)
   double* plane[3] = {nullptr, nullptr, nullptr};
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
-    if (pass == 1 && nn >= w.nn[0] + w.nn[1] + w.nn[2]) {
-      plane[0] = weight, plane[1] = weight + w.nn[0], plane[2] = weight + w.nn[0] + w.nn[1];
-      for (long k = 0; k < w.nn[2]; ++k)
-        for (long j = 0; j < w.nn[1]; ++j)
-          for (long i = 0; i < w.nn[0]; ++i)
+    if (pass == 1 && planes) {
+      plane[0] = planes, plane[1] = planes + w.nn[0], plane[2] = planes + w.nn[0] + w.nn[1];
+      std::fill(planes, planes + w.nn[0] + w.nn[1] + w.nn[2], 0.0);
+      for (long k = nlo[2]; k < nhi[2]; ++k)
+        for (long j = nlo[1]; j < nhi[1]; ++j)
+          for (long i = nlo[0]; i < nhi[0]; ++i)
             if (scratch[i + ny * j + nz * k] > 0) plane[0][i] = plane[1][j] = plane[2][k] = 1;
     }
     for (size_t e = 0; e < n_elem; ++e) {
@@ -1186,8 +1218,8 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
       for (int d = 0; d < 3; ++d) {
         const double a0 = std::ceil((lo[d] - grow - g.lower[d]) / g.h[d] - 1e-9);
         const double a1 = std::floor((hi[d] + grow - g.lower[d]) / g.h[d] + 1e-9);
-        r0[d] = std::max<long>(w.lo[d], static_cast<long>(a0));
-        r1[d] = std::min<long>(w.hi[d], static_cast<long>(a1));
+        r0[d] = std::max<long>(w.lo[d] + nlo[d], static_cast<long>(a0));
+        r1[d] = std::min<long>(w.lo[d] + nhi[d] - 1, static_cast<long>(a1));
         empty = empty || r1[d] < r0[d];
         if (plane[d] && !empty) {
           bool any = false;
@@ -1252,17 +1284,20 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
       }
     }
   }
-  if (plane[0]) std::fill(weight, weight + w.nn[0] + w.nn[1] + w.nn[2], 0.0);
+  if (plane[0] && planes == weight) {
+    std::fill(weight, weight + w.nn[0] + w.nn[1] + w.nn[2], 0.0);  // the planes' scratch
+  }
   // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
-  for (long n = 0; n < nn; ++n) {
+  forNodes([&](long n) {
     const double dist = scratch[n];
-    if (dist < 0) continue;
+    if (dist < 0) return;
     if (!std::isfinite(dist)) {  // in no element's reach
       for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
-      continue;
+      return;
     }
     weight[n] = 1.0 - smoothstep01(dist / delta);
-  }
+  });
 }
+
 
 }  // namespace celeris::coupler

@@ -234,4 +234,15 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
                        const uint8_t* alive, const double* x, const double* v, const double* a,
                        double v_shift, double* weight, double* target, double* scratch) noexcept;
 
+/// interfaceVelocity() for the window nodes whose local index along `axis` lies in
+/// [n_lo, n_hi) (the others are not touched), so that calls on disjoint ranges run
+/// concurrently: each node gets the same values as from interfaceVelocity(). `planes`
+/// (nn[0] + nn[1] + nn[2] doubles of scratch per call, may be null) lets the second pass skip
+/// the elements near no node still to locate.
+void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, long n_lo,
+                            long n_hi, size_t n_elem, const int64_t* hex8, const uint8_t* alive,
+                            const double* x, const double* v, const double* a, double v_shift,
+                            double* weight, double* target, double* scratch,
+                            double* planes) noexcept;
+
 }  // namespace celeris::coupler

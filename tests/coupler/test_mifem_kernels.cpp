@@ -905,6 +905,23 @@ TEST(MifemKernels, InterfaceVelocityOfAWarpedBodyIsItsAffineVelocityFieldAtTheNo
   EXPECT_GT(n_in, 100);
   EXPECT_GT(n_ramp, 10);
   EXPECT_LT(worst, 1e-9);
+  // the nodes in three ranges along each direction, run concurrently (coupling.threads): the
+  // same bits as the whole window
+  Workers pool(3);
+  for (int axis = 0; axis < 3; ++axis) {
+    std::vector<double> w3(nn, 7.0), t3(3 * nn, 7.0), sc3(nn, 7.0);
+    std::vector<double> planes(3 * (win.w.nn[0] + win.w.nn[1] + win.w.nn[2]));
+    const long n = win.w.nn[axis];
+    const long cut[4] = {0, n / 3, n / 3 + 1, n};
+    pool.run([&](int t) {
+      interfaceVelocityNodes(g, win.w, axis, cut[t], cut[t + 1], m.elems(), m.hex.data(),
+                             nullptr, m.x.data(), v.data(), a.data(), vs, w3.data(), t3.data(),
+                             sc3.data(),
+                             planes.data() + t * (win.w.nn[0] + win.w.nn[1] + win.w.nn[2]));
+    });
+    EXPECT_EQ(std::memcmp(w3.data(), wgt.data(), nn * sizeof(double)), 0) << "axis " << axis;
+    EXPECT_EQ(std::memcmp(t3.data(), tgt.data(), 3 * nn * sizeof(double)), 0) << "axis " << axis;
+  }
 }
 
 // --- the threads' parts (coupling.threads, coupler/mifem.cpp) --------------------------------------
