@@ -88,37 +88,62 @@ inline double hexVolume(const double (*P)[3]) {
 }
 
 namespace {
-/// Trilinear interpolation of the 8 corner values F (hex8 order) onto the tensor lattice of
-/// natural coordinates p[0..N-1] (in [0, 1]) per direction: out[i + N (j + N k)]. One pass of
-/// linear interpolation per direction (x, then y, then z).
-template <int N>
-inline void trilinearLattice(const double (*F)[3], const double* p, double (*out)[3]) {
-  static constexpr int kNode[2][2][2] = {{{0, 1}, {3, 2}}, {{4, 5}, {7, 6}}};  // [z][y][x]
-  for (int d = 0; d < 3; ++d) {
-    double ex[2][2][N];
-    for (int bz = 0; bz < 2; ++bz)
-      for (int by = 0; by < 2; ++by) {
-        const double c0 = F[kNode[bz][by][0]][d], c1 = F[kNode[bz][by][1]][d];
-        for (int i = 0; i < N; ++i) ex[bz][by][i] = c0 + p[i] * (c1 - c0);
-      }
-    double ey[2][N][N];
-    for (int bz = 0; bz < 2; ++bz)
-      for (int j = 0; j < N; ++j)
-        for (int i = 0; i < N; ++i) ey[bz][j][i] = ex[bz][0][i] + p[j] * (ex[bz][1][i] - ex[bz][0][i]);
-    for (int k = 0; k < N; ++k)
-      for (int j = 0; j < N; ++j)
-        for (int i = 0; i < N; ++i)
-          out[i + N * (j + N * k)][d] = ey[0][j][i] + p[k] * (ey[1][j][i] - ey[0][j][i]);
-  }
+typedef long V4i __attribute__((vector_size(32)));
+inline V4 abs4(V4 v) {
+  return __builtin_bit_cast(V4, __builtin_bit_cast(V4i, v) & 0x7fffffffffffffffL);
+}
+inline V4 load3(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
+inline void store3(double* p, V4 v) { p[0] = v[0], p[1] = v[1], p[2] = v[2]; }
+
+/// Exact volume of a trilinear hexahedron from its corners (x y z in the first three lanes):
+/// hexVolume() with the corner differences formed as vectors (the same sums per component).
+inline double hexVolume4(const V4* P) {
+  const V4 a1 = (P[3] - P[1]) + (P[7] - P[2]), b1 = P[6] - P[3], c1 = P[2] - P[0];
+  const V4 a2 = (P[4] - P[3]) + (P[5] - P[7]), b2 = P[6] - P[4], c2 = P[7] - P[0];
+  const V4 a3 = (P[1] - P[4]) + (P[2] - P[5]), b3 = P[6] - P[1], c3 = P[5] - P[0];
+  auto triple = [](const V4& a, const V4& b, const V4& c) {
+    return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) +
+           a[2] * (b[0] * c[1] - b[1] * c[0]);
+  };
+  return (triple(a1, b1, c1) + triple(a2, b2, c2) + triple(a3, b3, c3)) / 12.0;
 }
 
-/// sampleBody() for a compile-time k (the loops unroll; no per-element setup).
+/// Trilinear interpolation of the 8 corner values F (hex8 order; x y z in the lanes) onto the
+/// tensor lattice of natural coordinates p[0..N-1] (in [0, 1]) per direction: out[i + N (j +
+/// N k)]. One pass of linear interpolation per direction (x, then y, then z).
+template <int N>
+inline void trilinearLattice(const V4* F, const double* p, V4* out) {
+  static constexpr int kNode[2][2][2] = {{{0, 1}, {3, 2}}, {{4, 5}, {7, 6}}};  // [z][y][x]
+  V4 ex[2][2][N];
+  for (int bz = 0; bz < 2; ++bz)
+    for (int by = 0; by < 2; ++by) {
+      const V4 c0 = F[kNode[bz][by][0]], c1 = F[kNode[bz][by][1]];
+      for (int i = 0; i < N; ++i) ex[bz][by][i] = c0 + p[i] * (c1 - c0);
+    }
+  V4 ey[2][N][N];
+  for (int bz = 0; bz < 2; ++bz)
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i) ey[bz][j][i] = ex[bz][0][i] + p[j] * (ex[bz][1][i] - ex[bz][0][i]);
+  for (int k = 0; k < N; ++k)
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i)
+        out[i + N * (j + N * k)] = ey[0][j][i] + p[k] * (ey[1][j][i] - ey[0][j][i]);
+}
+
+/// sampleBody() for a compile-time k (the loops unroll; no per-element setup). Positions,
+/// velocities and accelerations are vectors (x y z, 0): every component gets the operations of
+/// a scalar loop over the components, in the same order.
+/// The sample arrays do not overlap each other or the inputs (__restrict: without it the
+/// compiler re-checked their overlap for every sample, about 350 instructions each).
 template <int K>
-size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* hex8,
-                   const uint8_t* alive, const double* x, const double* v, const double* a,
-                   const double* elem_stress, const double* elem_density, double v_shift,
-                   double* sx, double* sw, double* sv, double* sa, double* srho, double* ssig, int64_t* selem,
-                   KernelCounts& counts, double* sext) noexcept {
+size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* __restrict hex8,
+                   const uint8_t* __restrict alive, const double* __restrict x,
+                   const double* __restrict v, const double* __restrict a,
+                   const double* __restrict elem_stress, const double* __restrict elem_density,
+                   double v_shift, double* __restrict sx, double* __restrict sw,
+                   double* __restrict sv, double* __restrict sa, double* __restrict srho,
+                   double* __restrict ssig, int64_t* __restrict selem, KernelCounts& counts,
+                   double* __restrict sext) noexcept {
   constexpr int M = K + 1;
   // The trilinear map restricted to a sub-cube is again trilinear: each sub-cell is the hex8
   // of its 8 mapped corners, so its exact volume is hexVolume() of them and its centre the
@@ -129,24 +154,21 @@ size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* 
   double node_t[M], centre_t[K];
   for (int p = 0; p < M; ++p) node_t[p] = static_cast<double>(p) / K;
   for (int p = 0; p < K; ++p) centre_t[p] = (p + 0.5) / K;
-  double LX[M * M * M][3], CV[K * K * K][3], CA[K * K * K][3];
+  V4 LX[M * M * M], CV[K * K * K], CA[K * K * K];
   size_t q = q_begin;
   for (size_t e = e_begin; e < e_end; ++e) {
     if (alive && !alive[e]) continue;
-    double X[8][3], V[8][3], A[8][3];
+    V4 X[8], V[8], A[8];
     for (int n = 0; n < 8; ++n) {
       const int64_t id = hex8[8 * e + n];
-      for (int d = 0; d < 3; ++d) {
-        X[n][d] = x[3 * id + d];
-        V[n][d] = v[3 * id + d];
-        A[n][d] = a[3 * id + d];
-      }
+      X[n] = load3(x + 3 * id);
+      V[n] = load3(v + 3 * id);
+      A[n] = load3(a + 3 * id);
     }
     if constexpr (K == 1) {
       // the lattice is the element's own corners (lattice order: x fastest)
       static constexpr int kCorner[8] = {0, 1, 3, 2, 4, 5, 7, 6};
-      for (int n = 0; n < 8; ++n)
-        for (int d = 0; d < 3; ++d) LX[n][d] = X[kCorner[n]][d];
+      for (int n = 0; n < 8; ++n) LX[n] = X[kCorner[n]];
     } else {
       trilinearLattice<M>(X, node_t, LX);
     }
@@ -159,31 +181,25 @@ size_t sampleBodyK(size_t e_begin, size_t e_end, size_t q_begin, const int64_t* 
         for (int p = 0; p < K; ++p, ++q) {
           const int c0 = p + M * (r + M * s);  // the sub-cell's corner (0, 0, 0)
           constexpr int kOff[8] = {0, 1, M + 1, M, M * M, M * M + 1, M * M + M + 1, M * M + M};
-          double P[8][3];
-          for (int n = 0; n < 8; ++n)
-            for (int d = 0; d < 3; ++d) P[n][d] = LX[c0 + kOff[n]][d];
-          const double vol = hexVolume(P);
+          V4 P[8];
+          for (int n = 0; n < 8; ++n) P[n] = LX[c0 + kOff[n]];
+          const double vol = hexVolume4(P);
           if (!(vol > 0)) {
             ++counts.bad_volume;
             if (counts.first_bad < 0) counts.first_bad = static_cast<long>(e);
           }
           const int cc = p + K * (r + K * s);
-          for (int d = 0; d < 3; ++d) {
-            double xs = 0;
-            for (int n = 0; n < 8; ++n) xs += P[n][d];
-            sx[3 * q + d] = 0.125 * xs;
-            sv[3 * q + d] = CV[cc][d] + v_shift * CA[cc][d];
-            sa[3 * q + d] = CA[cc][d];
-            if (sext) {
-              // |mean(+face) - mean(-face)| along each local direction, summed
-              const double ex = 0.25 * ((P[1][d] + P[2][d] + P[5][d] + P[6][d]) -
-                                        (P[0][d] + P[3][d] + P[4][d] + P[7][d]));
-              const double ey = 0.25 * ((P[2][d] + P[3][d] + P[6][d] + P[7][d]) -
-                                        (P[0][d] + P[1][d] + P[4][d] + P[5][d]));
-              const double ez = 0.25 * ((P[4][d] + P[5][d] + P[6][d] + P[7][d]) -
-                                        (P[0][d] + P[1][d] + P[2][d] + P[3][d]));
-              sext[3 * q + d] = std::fabs(ex) + std::fabs(ey) + std::fabs(ez);
-            }
+          V4 xs = {0, 0, 0, 0};
+          for (int n = 0; n < 8; ++n) xs += P[n];
+          store3(sx + 3 * q, 0.125 * xs);
+          store3(sv + 3 * q, CV[cc] + v_shift * CA[cc]);
+          store3(sa + 3 * q, CA[cc]);
+          if (sext) {
+            // |mean(+face) - mean(-face)| along each local direction, summed
+            const V4 ex = 0.25 * ((P[1] + P[2] + P[5] + P[6]) - (P[0] + P[3] + P[4] + P[7]));
+            const V4 ey = 0.25 * ((P[2] + P[3] + P[6] + P[7]) - (P[0] + P[1] + P[4] + P[5]));
+            const V4 ez = 0.25 * ((P[4] + P[5] + P[6] + P[7]) - (P[0] + P[1] + P[2] + P[3]));
+            store3(sext + 3 * q, abs4(ex) + abs4(ey) + abs4(ez));
           }
           sw[q]   = vol;
           srho[q] = rho;
@@ -250,14 +266,16 @@ inline long overlap1(const GridGeom& g, int d, double x, double e, long& first, 
   long count = i1 >= i0 ? i1 - i0 + 1 : 0;
   if (count > kMaxSpan) count = kMaxSpan, lost = true;
   const double inv_len = 1.0 / (b - a);
-  for (long i = 0; i < count; ++i) {
-    const long gi = i0 + i;
-    // the part of [a, b] in [gi, gi + 1], widened to the outside at the grid's faces
-    // (plain comparisons: std::fmax/fmin are library calls without -ffast-math)
-    const double cl = static_cast<double>(gi), ch = static_cast<double>(gi + 1);
-    const double lo = gi == 0 ? a : (a > cl ? a : cl);
-    const double hi = gi == n - 1 ? b : (b < ch ? b : ch);
-    f[i] = hi > lo ? (hi - lo) * inv_len : 0.0;
+  // the part of [a, b] in [gi, gi + 1], widened to the outside at the grid's faces: [a, i0 + 1]
+  // in the first cell (i0 = floor(a) or the clamped 0 > a), [i1, b] in the last (i1 = floor(b)
+  // or the clamped n - 1 < b), the whole cell (length exactly 1) in between
+  if (count == 1) {
+    f[0] = b > a ? (b - a) * inv_len : 0.0;
+  } else if (count > 1) {
+    f[0] = (static_cast<double>(i0 + 1) - a) * inv_len;
+    for (long i = 1; i + 1 < count; ++i) f[i] = inv_len;
+    const double cl = static_cast<double>(i0 + count - 1);
+    f[count - 1] = b > cl ? (b - cl) * inv_len : 0.0;
   }
   return count;
 }
@@ -1029,91 +1047,170 @@ inline double smoothstep01(double s) {
   return s * s * (3 - 2 * s);
 }
 
-/// Natural coordinates of x in the trilinear hex of corners X (hex8 order) by Newton's method
-/// from the centre; false when it does not converge (an inverted or badly distorted element, or
-/// x far outside it). Exact after one iteration for a parallelepiped.
-bool inverseMap(const double* X, const double* x, double* xi) noexcept {
+/// The trilinear map of a hex8 as a polynomial in its natural coordinates (r, s, t):
+/// X(r, s, t) = c[0] + r c[1] + s c[2] + t c[3] + rs c[4] + st c[5] + rt c[6] + rst c[7]
+/// (x y z in the first three lanes): from the corners F (hex8 order), c = (1/8) sum_a F_a times
+/// 1, xi_a, eta_a, zeta_a, xi_a eta_a, eta_a zeta_a, xi_a zeta_a, xi_a eta_a zeta_a. Evaluating it
+/// and its derivatives costs a few vector multiply-adds instead of the 8 shape functions.
+struct TrilinearPoly {
+  V4 c[8];
+  TrilinearPoly() = default;
+  explicit TrilinearPoly(const V4* F) { set(F); }
+  void set(const V4* F) {
+    // sums and differences along r, then s, then t (corners 0 1 2 3 counter-clockwise)
+    const V4 p0 = F[0] + F[1], m0 = F[1] - F[0], p1 = F[3] + F[2], m1 = F[2] - F[3];
+    const V4 p2 = F[4] + F[5], m2 = F[5] - F[4], p3 = F[7] + F[6], m3 = F[6] - F[7];
+    // (bottom, top) x (1, eta) for the r-sums and r-differences
+    const V4 a0 = p0 + p1, a1 = p1 - p0, a2 = p2 + p3, a3 = p3 - p2;
+    const V4 b0 = m0 + m1, b1 = m1 - m0, b2 = m2 + m3, b3 = m3 - m2;
+    c[0] = 0.125 * (a0 + a2);  // 1
+    c[1] = 0.125 * (b0 + b2);  // r
+    c[2] = 0.125 * (a1 + a3);  // s
+    c[3] = 0.125 * (a2 - a0);  // t
+    c[4] = 0.125 * (b1 + b3);  // rs
+    c[5] = 0.125 * (a3 - a1);  // st
+    c[6] = 0.125 * (b2 - b0);  // rt
+    c[7] = 0.125 * (b3 - b1);  // rst
+    const V4 z = {0, 0, 0, 0};
+    const auto nonlinear = (c[4] != z) | (c[5] != z) | (c[6] != z) | (c[7] != z);
+    affine = !(nonlinear[0] | nonlinear[1] | nonlinear[2]);
+  }
+  bool affine = false;  ///< c[4..7] exactly 0 (a parallelepiped: the map is affine)
+  V4 at(double r, double s, double t) const {
+    return c[0] + r * (c[1] + s * c[4]) + s * c[2] + t * (c[3] + s * c[5] + r * (c[6] + s * c[7]));
+  }
+};
+
+inline V4 cross(V4 a, V4 b) {
+  const V4i yzx = {1, 2, 0, 3}, zxy = {2, 0, 1, 3};
+  return __builtin_shuffle(a, yzx) * __builtin_shuffle(b, zxy) -
+         __builtin_shuffle(a, zxy) * __builtin_shuffle(b, yzx);
+}
+inline double dot3(V4 a, V4 b) {
+  const V4 p = a * b;
+  return p[0] + p[1] + p[2];
+}
+
+/// Natural coordinates of x in the trilinear hex `X` by Newton's method from the centre; false
+/// when it does not converge (an inverted or badly distorted element, or x far outside it).
+/// Exact after one iteration for a parallelepiped.
+inline bool inverseMap(const TrilinearPoly& X, const double* x, double* xi) noexcept {
   double r = 0, s = 0, t = 0;
+  const V4* c = X.c;
+  const V4 c0x = c[0] - V4{x[0], x[1], x[2], 0.0};
+  // the residual and the Jacobian's columns at the centre (r = s = t = 0)
+  V4 f = c0x, J0 = c[1], J1 = c[2], J2 = c[3];
   for (int it = 0; it < 12; ++it) {
-    double f[3] = {-x[0], -x[1], -x[2]}, J[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-    for (int a = 0; a < 8; ++a) {
-      const double pr = 1 + kXi[a] * r, ps = 1 + kEta[a] * s, pt = 1 + kZeta[a] * t;
-      const double N = 0.125 * pr * ps * pt;
-      const double dr = 0.125 * kXi[a] * ps * pt, ds = 0.125 * kEta[a] * pr * pt,
-                   dt = 0.125 * kZeta[a] * pr * ps;
-      for (int d = 0; d < 3; ++d) {
-        f[d] += N * X[3 * a + d];
-        J[d][0] += dr * X[3 * a + d];
-        J[d][1] += ds * X[3 * a + d];
-        J[d][2] += dt * X[3 * a + d];
-      }
+    if (it > 0) {
+      const double rs = r * s, st = s * t, rt = r * t;
+      f  = c0x + r * c[1] + s * c[2] + t * c[3] + rs * c[4] + st * c[5] + rt * c[6] +
+           (rs * t) * c[7];
+      J0 = c[1] + s * c[4] + t * c[6] + st * c[7];  // dX/dr
+      J1 = c[2] + r * c[4] + t * c[5] + rt * c[7];  // dX/ds
+      J2 = c[3] + s * c[5] + r * c[6] + rs * c[7];  // dX/dt
     }
-    // solve J dxi = -f (Cramer)
-    const double c00 = J[1][1] * J[2][2] - J[1][2] * J[2][1];
-    const double c01 = J[1][2] * J[2][0] - J[1][0] * J[2][2];
-    const double c02 = J[1][0] * J[2][1] - J[1][1] * J[2][0];
-    const double det = J[0][0] * c00 + J[0][1] * c01 + J[0][2] * c02;
+    // solve J dxi = -f: the rows of J^-1 are the columns' cross products over det J
+    const V4 bc = cross(J1, J2), ca = cross(J2, J0), ab = cross(J0, J1);
+    const double det = dot3(J0, bc);
     if (!(std::fabs(det) > 0)) return false;
-    const double inv = 1.0 / det;
-    const double d0 = -(f[0] * c00 + f[1] * (J[0][2] * J[2][1] - J[0][1] * J[2][2]) +
-                        f[2] * (J[0][1] * J[1][2] - J[0][2] * J[1][1])) * inv;
-    const double d1 = -(f[0] * c01 + f[1] * (J[0][0] * J[2][2] - J[0][2] * J[2][0]) +
-                        f[2] * (J[0][2] * J[1][0] - J[0][0] * J[1][2])) * inv;
-    const double d2 = -(f[0] * c02 + f[1] * (J[0][1] * J[2][0] - J[0][0] * J[2][1]) +
-                        f[2] * (J[0][0] * J[1][1] - J[0][1] * J[1][0])) * inv;
+    const double inv = -1.0 / det;
+    const double d0 = dot3(bc, f) * inv, d1 = dot3(ca, f) * inv, d2 = dot3(ab, f) * inv;
     r += d0, s += d1, t += d2;
     if (!(std::fabs(r) < 4 && std::fabs(s) < 4 && std::fabs(t) < 4)) return false;
-    if (std::fabs(d0) + std::fabs(d1) + std::fabs(d2) < 1e-12) {
+    // an affine map is solved by the first step (a second would move it by round-off)
+    if (X.affine || std::fabs(d0) + std::fabs(d1) + std::fabs(d2) < 1e-12) {
       xi[0] = r, xi[1] = s, xi[2] = t;
       return true;
     }
   }
   return false;
 }
+
+inline double clamp1(double v) { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v); }
 }  // namespace
 
 void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
                        const uint8_t* alive, const double* x, const double* v, const double* a,
                        double v_shift, double* weight, double* target, double* scratch) noexcept {
-  const long nn = w.nodes();
+  // the whole window; `weight` holds the node planes of the second pass when it has room (it
+  // is written last)
+  const bool room = w.nodes() >= w.nn[0] + w.nn[1] + w.nn[2];
+  interfaceVelocityNodes(g, w, 0, 0, w.nn[0], n_elem, hex8, alive, x, v, a, v_shift, weight,
+                         target, scratch, room ? weight : nullptr);
+}
+
+void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, long n_lo,
+                            long n_hi, size_t n_elem, const int64_t* hex8, const uint8_t* alive,
+                            const double* x, const double* v, const double* a, double v_shift,
+                            double* weight, double* target, double* scratch,
+                            double* planes) noexcept {
   const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
+  const long ny = w.nn[0], nz = w.nn[0] * w.nn[1];
   const double hmin  = std::fmin(g.h[0], std::fmin(g.h[1], g.h[2]));
   const double delta = 0.5 * hmin;  // the weight's ramp outside the surface
+  // this call's nodes: local [nlo, nhi) per direction
+  long nlo[3] = {0, 0, 0}, nhi[3] = {w.nn[0], w.nn[1], w.nn[2]};
+  nlo[axis] = std::max(0L, n_lo), nhi[axis] = std::min(w.nn[axis], n_hi);
+  if (nhi[axis] <= nlo[axis]) return;
+  auto forNodes = [&](auto&& f) {
+    for (long k = nlo[2]; k < nhi[2]; ++k)
+      for (long j = nlo[1]; j < nhi[1]; ++j) {
+        const long row = ny * j + nz * k;
+        for (long i = nlo[0]; i < nhi[0]; ++i) f(row + i);
+      }
+  };
   // 1. the nodes to locate: those with some body in their cells (scratch = distance to the
-  //    body: inf until located; -1 for the others)
-  for (long k = 0; k < w.nn[2]; ++k) {
-    for (long j = 0; j < w.nn[1]; ++j) {
-      for (long i = 0; i < w.nn[0]; ++i) {
-        const long n = i + w.nn[0] * (j + w.nn[1] * k);
-        bool touched = false;
-        for (int c = 0; c < 8 && !touched; ++c) {
-          const long li = i - 1 + (c & 1), lj = j - 1 + ((c >> 1) & 1), lk = k - 1 + ((c >> 2) & 1);
-          if (li < 0 || lj < 0 || lk < 0 || li >= w.nc[0] || lj >= w.nc[1] || lk >= w.nc[2]) continue;
-          touched = w.fraction[li + sy * lj + sz * lk] > 0;
+  //    body: inf until located; -1 for the others): the nodes of every cell with a fraction
+  forNodes([&](long n) {
+    scratch[n] = -1.0;
+    weight[n]  = 0.0;
+    target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
+  });
+  long clo[3], chi[3];  // the cells with a node of this call
+  for (int d = 0; d < 3; ++d) clo[d] = std::max(0L, nlo[d] - 1), chi[d] = std::min(w.nc[d], nhi[d]);
+  for (long k = clo[2]; k < chi[2]; ++k) {
+    for (long j = clo[1]; j < chi[1]; ++j) {
+      const double* fr = w.fraction + sy * j + sz * k;
+      for (long i = clo[0]; i < chi[0]; ++i) {
+        if (!(fr[i] > 0)) continue;
+        for (int c = 0; c < 8; ++c) {
+          const long ni[3] = {i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)};
+          if (ni[axis] < nlo[axis] || ni[axis] >= nhi[axis]) continue;
+          scratch[ni[0] + ny * ni[1] + nz * ni[2]] = INFINITY;
         }
-        scratch[n] = touched ? INFINITY : -1.0;
-        weight[n]  = 0;
-        for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
       }
     }
   }
+  long pending = 0;  // nodes to locate
+  forNodes([&](long n) { pending += scratch[n] > 0; });
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
   //    element's box first (most are inside it: located once), then the boxes grown by delta
   //    for the nodes still outside, skipping an element whose box is farther than the best
-  //    distance so far (the clamped point lies in the element, hence in its box)
-  for (int pass = 0; pass < 2; ++pass) {
+  //    distance so far (the clamped point lies in the element, hence in its box). Each node
+  //    sees the elements in the same order whatever the loops around it (and whatever the
+  //    node ranges of the calls).
+  // in the second pass, which node planes (x, y, z) hold a node still to locate: an element
+  // whose grown box misses them in one direction has nothing to do (`planes`, when given)
+  double* plane[3] = {nullptr, nullptr, nullptr};
+  for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
+    if (pass == 1 && planes) {
+      plane[0] = planes, plane[1] = planes + w.nn[0], plane[2] = planes + w.nn[0] + w.nn[1];
+      std::fill(planes, planes + w.nn[0] + w.nn[1] + w.nn[2], 0.0);
+      for (long k = nlo[2]; k < nhi[2]; ++k)
+        for (long j = nlo[1]; j < nhi[1]; ++j)
+          for (long i = nlo[0]; i < nhi[0]; ++i)
+            if (scratch[i + ny * j + nz * k] > 0) plane[0][i] = plane[1][j] = plane[2][k] = 1;
+    }
     for (size_t e = 0; e < n_elem; ++e) {
       if (alive && !alive[e]) continue;
-      double X[24], lo[3] = {INFINITY, INFINITY, INFINITY},
-                    hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+      double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
       for (int c = 0; c < 8; ++c) {
         const double* p = x + 3 * hex8[8 * e + c];
         for (int d = 0; d < 3; ++d) {
-          X[3 * c + d] = p[d];
-          lo[d]        = std::fmin(lo[d], p[d]);
-          hi[d]        = std::fmax(hi[d], p[d]);
+          lo[d] = p[d] < lo[d] ? p[d] : lo[d];
+          hi[d] = p[d] > hi[d] ? p[d] : hi[d];
         }
       }
       long r0[3], r1[3];
@@ -1121,43 +1218,65 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
       for (int d = 0; d < 3; ++d) {
         const double a0 = std::ceil((lo[d] - grow - g.lower[d]) / g.h[d] - 1e-9);
         const double a1 = std::floor((hi[d] + grow - g.lower[d]) / g.h[d] + 1e-9);
-        r0[d] = std::max<long>(w.lo[d], static_cast<long>(a0));
-        r1[d] = std::min<long>(w.hi[d], static_cast<long>(a1));
+        r0[d] = std::max<long>(w.lo[d] + nlo[d], static_cast<long>(a0));
+        r1[d] = std::min<long>(w.lo[d] + nhi[d] - 1, static_cast<long>(a1));
         empty = empty || r1[d] < r0[d];
+        if (plane[d] && !empty) {
+          bool any = false;
+          for (long i = r0[d]; i <= r1[d] && !any; ++i) any = plane[d][i - w.lo[d]] != 0;
+          empty = !any;
+        }
       }
       if (empty) continue;
+      V4 X[8];
+      for (int c = 0; c < 8; ++c) {
+        const double* p = x + 3 * hex8[8 * e + c];
+        X[c] = V4{p[0], p[1], p[2], 0.0};
+      }
+      const TrilinearPoly XP(X);
+      bool loaded = false;  // the velocity's polynomial (formed for the first node located)
+      TrilinearPoly VP{};
       for (long gk = r0[2]; gk <= r1[2]; ++gk) {
         for (long gj = r0[1]; gj <= r1[1]; ++gj) {
+          const long row = ny * (gj - w.lo[1]) + nz * (gk - w.lo[2]) - w.lo[0];
           for (long gi = r0[0]; gi <= r1[0]; ++gi) {
-            const long n = w.node(gi, gj, gk);
-            if (n < 0 || !(scratch[n] > 0)) continue;  // not to locate, or found inside already
+            const long n = row + gi;
+            if (!(scratch[n] > 0)) continue;  // not to locate, or found inside already
             const double xn[3] = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
                                   g.lower[2] + gk * g.h[2]};
             double db = 0;  // distance to the element's box
             for (int d = 0; d < 3; ++d) {
-              const double o = std::fmax(std::fmax(lo[d] - xn[d], xn[d] - hi[d]), 0.0);
+              const double b = lo[d] - xn[d], t = xn[d] - hi[d];
+              const double m = b > t ? b : t;
+              const double o = m > 0 ? m : 0.0;
               db += o * o;
             }
             if (db > 0 && std::sqrt(db) >= scratch[n]) continue;
             double xi[3];
-            if (!inverseMap(X, xn, xi)) continue;  // another element is nearer
-            for (int d = 0; d < 3; ++d) xi[d] = std::fmax(-1.0, std::fmin(1.0, xi[d]));
-            double xc[3] = {0, 0, 0}, vc[3] = {0, 0, 0};
-            for (int c = 0; c < 8; ++c) {
-              const double N = 0.125 * (1 + kXi[c] * xi[0]) * (1 + kEta[c] * xi[1]) *
-                               (1 + kZeta[c] * xi[2]);
-              const int64_t b = hex8[8 * e + c];
-              for (int d = 0; d < 3; ++d) {
-                xc[d] += N * x[3 * b + d];
-                vc[d] += N * (v[3 * b + d] + v_shift * a[3 * b + d]);
+            if (!inverseMap(XP, xn, xi)) continue;  // another element is nearer
+            for (int d = 0; d < 3; ++d) xi[d] = clamp1(xi[d]);
+            if (!loaded) {
+              V4 VV[8];
+              for (int c = 0; c < 8; ++c) {
+                const int64_t b = hex8[8 * e + c];
+                const double* vb = v + 3 * b;
+                const double* ab = a + 3 * b;
+                VV[c] = V4{vb[0] + v_shift * ab[0], vb[1] + v_shift * ab[1],
+                           vb[2] + v_shift * ab[2], 0.0};
               }
+              VP.set(VV);
+              loaded = true;
             }
+            // the element's point and the body's velocity there (the same trilinear map)
+            const V4 xc = XP.at(xi[0], xi[1], xi[2]);
+            const V4 vc = VP.at(xi[0], xi[1], xi[2]);
             double dd = std::sqrt((xc[0] - xn[0]) * (xc[0] - xn[0]) +
                                   (xc[1] - xn[1]) * (xc[1] - xn[1]) +
                                   (xc[2] - xn[2]) * (xc[2] - xn[2]));
             if (dd <= 1e-12 * hmin) dd = 0;
             if (dd < scratch[n]) {
               scratch[n] = dd;
+              if (dd == 0) --pending;
               for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
             }
           }
@@ -1165,16 +1284,20 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
       }
     }
   }
+  if (plane[0] && planes == weight) {
+    std::fill(weight, weight + w.nn[0] + w.nn[1] + w.nn[2], 0.0);  // the planes' scratch
+  }
   // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
-  for (long n = 0; n < nn; ++n) {
+  forNodes([&](long n) {
     const double dist = scratch[n];
-    if (dist < 0) continue;
+    if (dist < 0) return;
     if (!std::isfinite(dist)) {  // in no element's reach
       for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
-      continue;
+      return;
     }
     weight[n] = 1.0 - smoothstep01(dist / delta);
-  }
+  });
 }
+
 
 }  // namespace celeris::coupler
