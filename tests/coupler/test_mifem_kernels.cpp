@@ -759,6 +759,22 @@ TEST(MifemKernels, CellQuadratureCancelsTheBackgroundStressInCoveredCells) {
   EXPECT_LT(worst, 1e-9 * scale);
 }
 
+namespace {
+/// v = b + A x at every node of `m` (an affine field, which the isoparametric hex8 reproduces
+/// exactly) and the uniform acceleration `acc`.
+void affineVelocity(const BoxMesh& m, const double (&A)[3][3], const double (&b)[3],
+                    const double (&acc)[3], std::vector<double>& v, std::vector<double>& a) {
+  v.assign(3 * m.nodes(), 0), a.assign(3 * m.nodes(), 0);
+  for (size_t i = 0; i < m.nodes(); ++i) {
+    for (int d = 0; d < 3; ++d) {
+      v[3 * i + d] = b[d] + A[d][0] * m.x[3 * i] + A[d][1] * m.x[3 * i + 1] +
+                     A[d][2] * m.x[3 * i + 2];
+      a[3 * i + d] = acc[d];
+    }
+  }
+}
+}  // namespace
+
 TEST(MifemKernels, InterfaceVelocityIsTheBodysOnAndInsideItsSurfaceAndContinuousInItsPosition) {
   // an axis-aligned box body with an affine velocity field v(x) = b + A x and a uniform
   // acceleration, moved in time by v_shift: on and inside its surface (edges and corners too)
@@ -779,15 +795,8 @@ TEST(MifemKernels, InterfaceVelocityIsTheBodysOnAndInsideItsSurfaceAndContinuous
     const double lo[3] = {-0.47 + shift, -0.3, -0.2}, hi[3] = {0.33 + shift, 0.3, 0.2};
     BoxMesh m(lo, hi, 8, 6, 4);
     Win win(g);
-    std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems(), 0),
-        rho(m.elems(), 2700);
-    for (size_t i = 0; i < m.nodes(); ++i) {
-      for (int d = 0; d < 3; ++d) {
-        v[3 * i + d] = b[d] + A[d][0] * m.x[3 * i] + A[d][1] * m.x[3 * i + 1] +
-                       A[d][2] * m.x[3 * i + 2];
-        a[3 * i + d] = acc[d];
-      }
-    }
+    std::vector<double> v, a, es(6 * m.elems(), 0), rho(m.elems(), 2700);
+    affineVelocity(m, A, b, acc, v, a);
     KernelCounts c;
     Samples s = sample(m, v, a, es, rho, 2, c);
     depositBody(g, win.w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
@@ -868,15 +877,8 @@ TEST(MifemKernels, InterfaceVelocityOfAWarpedBodyIsItsAffineVelocityFieldAtTheNo
   const double lo[3] = {-0.43, -0.31, -0.22}, hi[3] = {0.37, 0.29, 0.24};
   BoxMesh m(lo, hi, 6, 5, 4, 0.3, 7);
   Win win(g);
-  std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems(), 0),
-      rho(m.elems(), 2700);
-  for (size_t i = 0; i < m.nodes(); ++i) {
-    for (int d = 0; d < 3; ++d) {
-      v[3 * i + d] = b[d] + A[d][0] * m.x[3 * i] + A[d][1] * m.x[3 * i + 1] +
-                     A[d][2] * m.x[3 * i + 2];
-      a[3 * i + d] = acc[d];
-    }
-  }
+  std::vector<double> v, a, es(6 * m.elems(), 0), rho(m.elems(), 2700);
+  affineVelocity(m, A, b, acc, v, a);
   KernelCounts c;
   Samples s = sample(m, v, a, es, rho, 2, c);
   depositBody(g, win.w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
