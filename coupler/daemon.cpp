@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <iterator>
 #include <chrono>
 #include <cstring>
 #include <cmath>
@@ -91,6 +92,14 @@ struct Series {
     for (size_t i = 0; i < kCount; ++i) rows[i].push_back(v[i]);
   }
 };
+
+/// coupler.h5 /totals/<name>: one value per totals time, in this order (Daemon::recordTotals)
+constexpr const char* kTotalsNames[] = {
+    "time",          "mass",           "momentum_x",      "momentum_y",
+    "momentum_z",    "energy",         "body_mass",       "body_momentum_x",
+    "body_energy",   "background_mass", "background_momentum_x", "background_energy",
+    "inflow_mass",   "inflow_momentum_x", "inflow_energy", "background_kinetic",
+    "body_kinetic",  "split_energy"};
 
 struct Totals {
   double time = 0;
@@ -372,6 +381,7 @@ private:
   void coupledLoop();
   Totals totals() const;
   void recordTotals(double t);
+  double splitEnergy(const Totals& b) const;
   void energyGuard();
   double beta();
   void flushSeries();
@@ -1062,17 +1072,26 @@ void Daemon::recordTotals(double t) {
                           inflow_momentum_[0],
                           inflow_energy_,
                           now_t.bg_kinetic,
-                          now_t.body_kinetic};
-    static const char* names[] = {"time",          "mass",           "momentum_x",
-                                  "momentum_y",    "momentum_z",     "energy",
-                                  "body_mass",     "body_momentum_x", "body_energy",
-                                  "background_mass", "background_momentum_x", "background_energy",
-                                  "inflow_mass",   "inflow_momentum_x", "inflow_energy",
-                                  "background_kinetic", "body_kinetic"};
-    for (size_t i = 0; i < sizeof(names) / sizeof(names[0]); ++i) {
-      h5_->append(std::string("/totals/") + names[i], &row[i], 1);
+                          now_t.body_kinetic,
+                          splitEnergy(now_t)};
+    static_assert(sizeof(row) / sizeof(row[0]) == std::size(kTotalsNames));
+    for (size_t i = 0; i < std::size(kTotalsNames); ++i) {
+      h5_->append(std::string("/totals/") + kTotalsNames[i], &row[i], 1);
     }
   }
+}
+
+/// The energy the real-material split's mass error carries at `b` (recorded as
+/// /totals/split_energy, subtracted by the energy guard and by benchmarks/stability/stability.py).
+/// The real-material totals conserve mass only as well as the deposit splits a covered cell into
+/// body and fluid (about 2e-7 relative on the kicked slab at rest): material the split gains or
+/// loses carries the background's specific energy, which is accounting, not energy created by
+/// the exchange. In water at rest (1e5 J/kg) that is 3e-9 J, as much as a 1 m/s kick's 4e-9 J,
+/// so energy balances are counted at the start's mass (docs/stability.md, "Guards").
+double Daemon::splitEnergy(const Totals& b) const {
+  if (totals_.empty()) return 0.0;
+  const double dm = b.mass() - totals_.front().mass() - inflow_mass_;
+  return b.bg_mass > 0 ? dm * (b.bg_kinetic + b.bg_internal) / b.bg_mass : 0.0;
 }
 
 /// Guard (docs/stability.md): the coupled system (both domains' real material, net of the
@@ -1086,15 +1105,8 @@ void Daemon::energyGuard() {
   for (const auto& t : totals_) mech = std::max(mech, t.bg_kinetic + t.body_kinetic + t.body_strain);
   const Totals& p = totals_.front();
   const Totals& b = totals_.back();
-  // The real-material totals conserve mass only as well as the deposit splits a covered cell
-  // into body and fluid (about 2e-7 relative on the kicked slab at rest): material the split
-  // gains or loses carries the background's specific energy, which is accounting, not energy
-  // created by the exchange. In water at rest (1e5 J/kg) that is 3e-9 J, as much as a 1 m/s
-  // kick's 4e-9 J, so the gain is counted at the start's mass (docs/stability.md, "Guards").
-  const double dm     = b.mass() - p.mass() - inflow_mass_;
-  const double e_spec = b.bg_mass > 0 ? (b.bg_kinetic + b.bg_internal) / b.bg_mass : 0.0;
-  const double split  = dm * e_spec;
-  const double gain   = b.energy() - p.energy() - inflow_energy_ - split;
+  const double split = splitEnergy(b);
+  const double gain  = b.energy() - p.energy() - inflow_energy_ - split;
   if (!(mech > 0) || !(gain > f * mech)) return;
   // where: the fastest node of the body
   long fast = -1;
@@ -1628,13 +1640,7 @@ int Daemon::run() {
     h5_->createGroup("/steps");
     h5_->createGroup("/totals");
     for (const char* n : Series::kNames) h5_->createSeries(std::string("/steps/") + n);
-    for (const char* n : {"time", "mass", "momentum_x", "momentum_y", "momentum_z", "energy",
-                          "body_mass", "body_momentum_x", "body_energy", "background_mass",
-                          "background_momentum_x", "background_energy", "inflow_mass",
-                          "inflow_momentum_x", "inflow_energy", "background_kinetic",
-                          "body_kinetic"}) {
-      h5_->createSeries(std::string("/totals/") + n, 64);
-    }
+    for (const char* n : kTotalsNames) h5_->createSeries(std::string("/totals/") + n, 64);
     h5_->attribute("/", "method", coupling_.method);
     h5_->attribute("/", "scheme", coupling_.scheme);
     h5_->attribute("/steps", "limiter_codes", std::string("0 euler, 1 lagrange, 2 growth limit"));

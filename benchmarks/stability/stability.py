@@ -122,15 +122,10 @@ def judge(out: Path, case: str, family: str, scheme: str, stabilization: str, pa
             t = f["totals"]
             if "energy" in t and len(t["energy"]) >= 2:
                 e = t["energy"][()] - t["energy"][0] - t["inflow_energy"][()]
-                # net of the energy the real-material split's mass error carries (the daemon's
-                # energy guard does the same): mass the deposit's fractions gain or lose has the
-                # background's specific energy; in water at rest (1e5 J/kg) a relative mass
-                # error of 2e-7 is 3e-9 J, as much as the kick family's 4e-9 J kick
-                if "mass" in t and "background_mass" in t and "inflow_mass" in t:
-                    dm = t["mass"][()] - t["mass"][0] - t["inflow_mass"][()]
-                    mb = t["background_mass"][()]
-                    e_spec = np.where(mb > 0, t["background_energy"][()] / np.where(mb > 0, mb, 1), 0)
-                    e = e - dm * e_spec
+                # net of the energy the real-material split's mass error carries, as the
+                # daemon records it and its energy guard subtracts it (Daemon::splitEnergy)
+                if "split_energy" in t:
+                    e = e - t["split_energy"][()]
                 mech = t["body_energy"][()] + (t["background_kinetic"][()]
                                                if "background_kinetic" in t else 0.0)
                 w_ref = float(np.max(mech))

@@ -773,6 +773,17 @@ void affineVelocity(const BoxMesh& m, const double (&A)[3][3], const double (&b)
     }
   }
 }
+
+/// The indicator of body `m` (velocity v, acceleration a; stress-free, 2700 kg/m^3) deposited
+/// into the window `win` by its k = 2 samples.
+void depositStressFree(const GridGeom& g, Win& win, const BoxMesh& m, const std::vector<double>& v,
+                       const std::vector<double>& a) {
+  const std::vector<double> es(6 * m.elems(), 0), rho(m.elems(), 2700);
+  KernelCounts c;
+  Samples s = sample(m, v, a, es, rho, 2, c);
+  depositBody(g, win.w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
+              s.sig.data(), s.ext.data(), c);
+}
 }  // namespace
 
 TEST(MifemKernels, InterfaceVelocityIsTheBodysOnAndInsideItsSurfaceAndContinuousInItsPosition) {
@@ -795,12 +806,9 @@ TEST(MifemKernels, InterfaceVelocityIsTheBodysOnAndInsideItsSurfaceAndContinuous
     const double lo[3] = {-0.47 + shift, -0.3, -0.2}, hi[3] = {0.33 + shift, 0.3, 0.2};
     BoxMesh m(lo, hi, 8, 6, 4);
     Win win(g);
-    std::vector<double> v, a, es(6 * m.elems(), 0), rho(m.elems(), 2700);
+    std::vector<double> v, a;
     affineVelocity(m, A, b, acc, v, a);
-    KernelCounts c;
-    Samples s = sample(m, v, a, es, rho, 2, c);
-    depositBody(g, win.w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
-                s.sig.data(), s.ext.data(), c);
+    depositStressFree(g, win, m, v, a);
     const long nn = win.w.nodes();
     wgt.assign(nn, -1), tgt.assign(3 * nn, 0);
     std::vector<double> scratch(4 * nn);
@@ -877,12 +885,9 @@ TEST(MifemKernels, InterfaceVelocityOfAWarpedBodyIsItsAffineVelocityFieldAtTheNo
   const double lo[3] = {-0.43, -0.31, -0.22}, hi[3] = {0.37, 0.29, 0.24};
   BoxMesh m(lo, hi, 6, 5, 4, 0.3, 7);
   Win win(g);
-  std::vector<double> v, a, es(6 * m.elems(), 0), rho(m.elems(), 2700);
+  std::vector<double> v, a;
   affineVelocity(m, A, b, acc, v, a);
-  KernelCounts c;
-  Samples s = sample(m, v, a, es, rho, 2, c);
-  depositBody(g, win.w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
-              s.sig.data(), s.ext.data(), c);
+  depositStressFree(g, win, m, v, a);
   const long nn = win.w.nodes();
   std::vector<double> wgt(nn, -1), tgt(3 * nn, 0), scratch(nn);
   interfaceVelocity(g, win.w, m.elems(), m.hex.data(), nullptr, m.x.data(), v.data(), a.data(),
