@@ -1222,6 +1222,8 @@ void Daemon::writeSummary(const std::string& status, const std::string& reason, 
   timing["coupler_s"]  = wall_coupler_;
   // of which message work: building STEPs, checking and scattering DATA (the rest is the method)
   timing["coupler_messages_s"] = loop_pack_ + loop_unpack_;
+  timing["coupler_pack_s"]     = loop_pack_;    // building STEPs
+  timing["coupler_unpack_s"]   = loop_unpack_;  // checking and scattering DATA
   timing["wait_s"]     = wait;
   timing["loop_s"]     = wall_loop_;
   timing["overhead_fraction"] = wall_loop_ > 0 ? (wall_coupler_ + wait) / wall_loop_ : 0.0;

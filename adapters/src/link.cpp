@@ -1,8 +1,5 @@
 #include "adapters/src/link.hpp"
 
-#include <chrono>
-#include <future>
-#include <map>
 #include <vector>
 
 #include "core/log.hpp"
@@ -16,11 +13,12 @@ double seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-bool recvAll(zmq::socket_t& s, std::vector<zmq::message_t>& out, bool wait) {
+/// Receive one multipart message; false when none is waiting (never blocks).
+bool recvAll(zmq::socket_t& s, std::vector<zmq::message_t>& out) {
   out.clear();
   while (true) {
     zmq::message_t m;
-    auto r = s.recv(m, wait || !out.empty() ? zmq::recv_flags::none : zmq::recv_flags::dontwait);
+    auto r = s.recv(m, out.empty() ? zmq::recv_flags::dontwait : zmq::recv_flags::none);
     if (!r) return false;
     const bool more = m.more();
     out.push_back(std::move(m));
@@ -28,12 +26,11 @@ bool recvAll(zmq::socket_t& s, std::vector<zmq::message_t>& out, bool wait) {
   }
 }
 
-/// Send frames; returns false (and sends nothing more) when the first frame cannot be queued.
-bool sendAll(zmq::socket_t& s, std::vector<zmq::message_t>& frames, bool dontwait) {
+/// Send frames without blocking; false (and nothing more sent) when the first cannot be queued.
+bool sendAll(zmq::socket_t& s, std::vector<zmq::message_t>& frames) {
   for (size_t i = 0; i < frames.size(); ++i) {
     zmq::send_flags f = i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none;
-    if (dontwait) f = f | zmq::send_flags::dontwait;
-    auto r = s.send(frames[i], f);
+    auto r = s.send(frames[i], f | zmq::send_flags::dontwait);
     if (!r) return false;
   }
   return true;
@@ -43,37 +40,137 @@ zmq::message_t str(const std::string& s) { return zmq::message_t(s.data(), s.siz
 }  // namespace
 
 Link::Link(Kind kind, const std::string& endpoint, const std::string& identity, Options options)
-    : ctx_(1), user_(ctx_, zmq::socket_type::pair) {
-  inproc_ = strf("inproc://celeris-link-%p", static_cast<void*>(this));
-  user_.set(zmq::sockopt::linger, 0);
-  user_.bind(inproc_);
-  auto ready = std::make_shared<std::promise<std::string>>();
-  auto fut   = ready->get_future();
-  io_ = std::thread(&Link::run, this, kind, endpoint, identity, options, ready);
-  std::string result = fut.get();
-  if (result.rfind("ok:", 0) != 0) {
-    io_.join();
-    throw CommError(result);
+    : kind_(kind),
+      interval_(options.heartbeat_interval),
+      expiry_(options.heartbeat_interval * options.heartbeat_liveness),
+      ctx_(1) {
+  std::string bound = endpoint;
+  try {
+    net_ = zmq::socket_t(ctx_, kind == Kind::Router ? zmq::socket_type::router
+                                                    : zmq::socket_type::dealer);
+    net_.set(zmq::sockopt::linger, 2000);
+    net_.set(zmq::sockopt::sndhwm, 100000);
+    net_.set(zmq::sockopt::rcvhwm, 100000);
+    if (kind == Kind::Router) {
+      net_.set(zmq::sockopt::router_mandatory, 1);
+      net_.bind(endpoint);
+      bound = net_.get(zmq::sockopt::last_endpoint);
+    } else {
+      net_.set(zmq::sockopt::routing_id, zmq::buffer(identity));
+      net_.connect(endpoint);
+    }
+  } catch (const zmq::error_t& e) {
+    throw CommError(strf("cannot %s the coupling socket %s: %s",
+                         kind == Kind::Router ? "bind" : "connect to", endpoint.c_str(), e.what()));
   }
-  endpoint_ = result.substr(3);
+  endpoint_  = bound;
+  next_beat_ = Clock::now();
+  io_        = std::thread(&Link::beat, this);
 }
 
 Link::~Link() { close(true); }
 
 void Link::close(bool flush) {
-  if (io_.joinable()) {
-    try {
-      control(flush ? "Q" : "X", "");
-    } catch (...) {
-    }
-    io_.join();
+  {
+    std::lock_guard<std::mutex> lock(stop_mu_);
+    stop_ = true;
+  }
+  stop_cv_.notify_all();
+  if (io_.joinable()) io_.join();
+  std::lock_guard<std::mutex> lock(mu_);
+  if (closed_) return;
+  closed_ = true;
+  try {
+    // with flush the context's teardown delivers what is queued within the linger (2 s)
+    if (!flush) net_.set(zmq::sockopt::linger, 0);
+    net_.close();
+  } catch (const zmq::error_t&) {
   }
 }
 
-void Link::control(const std::string& verb, const std::string& peer) {
-  std::vector<zmq::message_t> f;
-  f.push_back(str(verb + peer));
-  sendAll(user_, f, false);
+bool Link::sendNet(const std::string& peer, std::vector<zmq::message_t>& body) {
+  if (closed_) return false;
+  std::vector<zmq::message_t> all;
+  all.reserve(body.size() + 1);
+  if (kind_ == Kind::Router) all.push_back(str(peer));
+  for (auto& f : body) all.push_back(std::move(f));
+  try {
+    return sendAll(net_, all);
+  } catch (const zmq::error_t&) {
+    return false;  // EHOSTUNREACH: the peer's connection is gone
+  }
+}
+
+void Link::reportLost(const std::string& peer, const std::string& why) {
+  Pending p;
+  p.peer = peer;
+  p.lost = why;
+  pending_.push_back(std::move(p));
+  watched_.erase(peer);
+}
+
+void Link::drain() {
+  if (closed_) return;
+  std::vector<zmq::message_t> frames;
+  try {
+    while (recvAll(net_, frames)) {
+      std::string peer;
+      size_t first = 0;
+      if (kind_ == Kind::Router) {
+        peer  = frames[0].to_string();
+        first = 1;
+      }
+      auto w = watched_.find(peer);
+      if (w != watched_.end()) w->second = Clock::now();
+      if (frames.size() == first + 1 && wire::isHeartbeat(frames[first])) continue;
+      Pending p;
+      p.peer = std::move(peer);
+      p.frames.reserve(frames.size() - first);
+      for (size_t i = first; i < frames.size(); ++i) p.frames.push_back(std::move(frames[i]));
+      pending_.push_back(std::move(p));
+    }
+  } catch (const zmq::error_t&) {
+    // the context is being terminated: nothing more will arrive
+  }
+}
+
+void Link::duties(Clock::time_point t) {
+  if (closed_ || seconds(next_beat_, t) < 0) return;
+  std::vector<std::string> gone;
+  std::vector<std::string> closed;
+  for (auto& [peer, heard] : watched_) {
+    if (seconds(heard, t) > expiry_) {
+      gone.push_back(peer);
+      continue;
+    }
+    std::vector<zmq::message_t> hb;
+    hb.push_back(headerOnly(Type::Heartbeat));
+    if (!sendNet(peer, hb) && kind_ == Kind::Router) closed.push_back(peer);
+  }
+  if (kind_ == Kind::Dealer && watched_.empty()) {
+    std::vector<zmq::message_t> hb;  // before WELCOME: heartbeat anyway (harmless)
+    hb.push_back(headerOnly(Type::Heartbeat));
+    sendNet("", hb);
+  }
+  for (const auto& g : gone) reportLost(g, strf("silent for %.1f s", expiry_));
+  for (const auto& c : closed) reportLost(c, "its connection closed");
+  next_beat_ = t + std::chrono::microseconds(static_cast<long>(interval_ * 1e6));
+}
+
+void Link::beat() {
+  // Wake every interval; when the user thread holds the socket (inside send() or receive()) it
+  // does the duties itself, so a busy socket is skipped, never waited for.
+  const auto step = std::chrono::microseconds(static_cast<long>(interval_ * 1e6));
+  while (true) {
+    {
+      std::unique_lock<std::mutex> lock(stop_mu_);
+      if (stop_cv_.wait_for(lock, step, [this] { return stop_; })) return;
+    }
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) continue;
+    drain();
+    duties(Clock::now());
+  }
 }
 
 void Link::send(const std::string& peer, Message&& message) {
@@ -84,11 +181,9 @@ void Link::send(const std::string& peer, Message&& message) {
   sent_.header_bytes += frames[0].size();
   sent_.frame_bytes += fr;
   sent_.segment_bytes += seg;
-  std::vector<zmq::message_t> all;
-  all.reserve(frames.size() + 1);
-  all.push_back(str("S" + peer));
-  for (auto& f : frames) all.push_back(std::move(f));
-  sendAll(user_, all, false);
+  std::lock_guard<std::mutex> lock(mu_);
+  const bool ok = sendNet(peer, frames);
+  if (!ok && watched_.count(peer)) reportLost(peer, "its connection closed");
 }
 
 Message Link::compose(const std::string& peer, Type type) {
@@ -105,28 +200,58 @@ void Link::attachSegments(const std::string& peer, std::shared_ptr<SegmentWriter
 
 void Link::detachSegments(const std::string& peer) { segments_.erase(peer); }
 
-void Link::watch(const std::string& peer) { control("W", peer); }
-void Link::unwatch(const std::string& peer) { control("U", peer); }
+void Link::watch(const std::string& peer) {
+  std::lock_guard<std::mutex> lock(mu_);
+  watched_[peer] = Clock::now();
+}
+
+void Link::unwatch(const std::string& peer) {
+  std::lock_guard<std::mutex> lock(mu_);
+  watched_.erase(peer);
+}
 
 Link::Event Link::receive(int timeout_ms) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  Pending p;
+  {
+    std::unique_lock<std::mutex> lock(mu_);
+    while (true) {
+      drain();
+      duties(Clock::now());
+      if (!pending_.empty()) {
+        p = std::move(pending_.front());
+        pending_.pop_front();
+        break;
+      }
+      const auto t = Clock::now();
+      if (t >= deadline || closed_) return Event{};
+      // wait on the socket until the deadline or the next heartbeat, whichever comes first
+      const auto until = std::min(deadline, next_beat_);
+      const long wait_ms =
+          until <= t ? 0
+                     : static_cast<long>(
+                           std::chrono::duration_cast<std::chrono::microseconds>(until - t).count() /
+                           1000) + 1;
+      zmq::pollitem_t item{static_cast<void*>(net_), 0, ZMQ_POLLIN, 0};
+      try {
+        zmq::poll(&item, 1, std::chrono::milliseconds(wait_ms));
+      } catch (const zmq::error_t&) {
+        return Event{};  // context terminated
+      }
+    }
+  }
+  // decoded on the user thread, outside the lock (the segments are the user thread's)
   Event ev;
-  zmq::pollitem_t item{static_cast<void*>(user_), 0, ZMQ_POLLIN, 0};
-  zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms));
-  if (!(item.revents & ZMQ_POLLIN)) return ev;
-  std::vector<zmq::message_t> frames;
-  if (!recvAll(user_, frames, false) || frames.empty()) return ev;
-  const std::string tag = frames[0].to_string();
-  ev.peer = tag.substr(1);
-  if (tag[0] == 'L') {
+  ev.peer = std::move(p.peer);
+  if (p.frames.empty()) {
     ev.kind  = Event::Kind::PeerLost;
-    ev.error = frames.size() > 1 ? frames[1].to_string() : "lost";
+    ev.error = p.lost.empty() ? "lost" : p.lost;
     return ev;
   }
-  frames.erase(frames.begin());
   try {
-    const size_t header = frames.empty() ? 0 : frames[0].size();
+    const size_t header = p.frames[0].size();
     auto seg   = segments_.find(ev.peer);
-    ev.message = Message::decode(std::move(frames),
+    ev.message = Message::decode(std::move(p.frames),
                                  seg != segments_.end() ? seg->second.in.get() : nullptr);
     ev.kind    = Event::Kind::Message;
     size_t seg_b = 0, fr = 0;
@@ -140,139 +265,6 @@ Link::Event Link::receive(int timeout_ms) {
     ev.error = e.what();
   }
   return ev;
-}
-
-void Link::run(Kind kind, std::string endpoint, std::string identity, Options options,
-               std::shared_ptr<std::promise<std::string>> ready) {
-  zmq::socket_t net;
-  zmq::socket_t io;
-  try {
-    io = zmq::socket_t(ctx_, zmq::socket_type::pair);
-    io.set(zmq::sockopt::linger, 0);
-    io.connect(inproc_);
-    net = zmq::socket_t(ctx_, kind == Kind::Router ? zmq::socket_type::router
-                                                   : zmq::socket_type::dealer);
-    net.set(zmq::sockopt::linger, 2000);
-    net.set(zmq::sockopt::sndhwm, 100000);
-    net.set(zmq::sockopt::rcvhwm, 100000);
-    if (kind == Kind::Router) {
-      net.set(zmq::sockopt::router_mandatory, 1);
-      net.bind(endpoint);
-      endpoint = net.get(zmq::sockopt::last_endpoint);
-    } else {
-      net.set(zmq::sockopt::routing_id, zmq::buffer(identity));
-      net.connect(endpoint);
-    }
-  } catch (const zmq::error_t& e) {
-    ready->set_value(strf("cannot %s the coupling socket %s: %s",
-                          kind == Kind::Router ? "bind" : "connect to", endpoint.c_str(), e.what()));
-    return;
-  }
-  ready->set_value("ok:" + endpoint);
-
-  const double interval = options.heartbeat_interval;
-  const double expiry   = options.heartbeat_interval * options.heartbeat_liveness;
-  std::map<std::string, Clock::time_point> watched;  // peer -> last heard
-  std::map<std::string, bool> lost_reported;
-  auto next_beat = Clock::now();
-  std::vector<zmq::message_t> frames;
-
-  auto reportLost = [&](const std::string& peer, const std::string& why) {
-    std::vector<zmq::message_t> f;
-    f.push_back(str("L" + peer));
-    f.push_back(str(why));
-    sendAll(io, f, false);
-    watched.erase(peer);
-  };
-  auto sendNet = [&](const std::string& peer, std::vector<zmq::message_t>& body) -> bool {
-    std::vector<zmq::message_t> all;
-    if (kind == Kind::Router) all.push_back(str(peer));
-    for (auto& f : body) all.push_back(std::move(f));
-    try {
-      return sendAll(net, all, true);
-    } catch (const zmq::error_t&) {
-      return false;  // EHOSTUNREACH: the peer's connection is gone
-    }
-  };
-
-  bool running = true;
-  while (running) {
-    const auto now   = Clock::now();
-    const double due = seconds(now, next_beat);
-    const long wait_ms = due <= 0 ? 0 : static_cast<long>(due * 1000.0) + 1;
-    zmq::pollitem_t items[] = {{static_cast<void*>(net), 0, ZMQ_POLLIN, 0},
-                               {static_cast<void*>(io), 0, ZMQ_POLLIN, 0}};
-    try {
-      zmq::poll(items, 2, std::chrono::milliseconds(wait_ms));
-    } catch (const zmq::error_t&) {
-      break;  // context terminated
-    }
-    if (items[0].revents & ZMQ_POLLIN) {
-      while (recvAll(net, frames, false)) {
-        std::string peer;
-        size_t first = 0;
-        if (kind == Kind::Router) {
-          peer  = frames[0].to_string();
-          first = 1;
-        }
-        auto w = watched.find(peer);
-        if (w != watched.end()) w->second = Clock::now();
-        if (frames.size() == first + 1 && wire::isHeartbeat(frames[first])) continue;
-        std::vector<zmq::message_t> fwd;
-        fwd.reserve(frames.size() + 1 - first);
-        fwd.push_back(str("M" + peer));
-        for (size_t i = first; i < frames.size(); ++i) fwd.push_back(std::move(frames[i]));
-        sendAll(io, fwd, false);
-      }
-    }
-    if (items[1].revents & ZMQ_POLLIN) {
-      while (recvAll(io, frames, false)) {
-        const std::string tag  = frames[0].to_string();
-        const std::string peer = tag.substr(1);
-        if (tag[0] == 'Q' || tag[0] == 'X') {
-          if (tag[0] == 'X') net.set(zmq::sockopt::linger, 0);
-          running = false;
-          break;
-        } else if (tag[0] == 'W') {
-          watched[peer] = Clock::now();
-        } else if (tag[0] == 'U') {
-          watched.erase(peer);
-        } else if (tag[0] == 'S') {
-          frames.erase(frames.begin());
-          const bool ok = sendNet(peer, frames);
-          if (!ok && watched.count(peer)) reportLost(peer, "its connection closed");
-        }
-      }
-    }
-    const auto t = Clock::now();
-    if (seconds(next_beat, t) >= 0) {
-      std::vector<std::string> gone;
-      for (auto& [peer, heard] : watched) {
-        if (seconds(heard, t) > expiry) {
-          gone.push_back(peer);
-          continue;
-        }
-        std::vector<zmq::message_t> hb;
-        hb.push_back(headerOnly(Type::Heartbeat));
-        if (!sendNet(peer, hb) && kind == Kind::Router) gone.push_back(peer + "\x01");
-      }
-      if (kind == Kind::Dealer && watched.empty()) {
-        std::vector<zmq::message_t> hb;  // before WELCOME: heartbeat anyway (harmless)
-        hb.push_back(headerOnly(Type::Heartbeat));
-        sendNet("", hb);
-      }
-      for (const auto& g : gone) {
-        if (!g.empty() && g.back() == '\x01') {
-          reportLost(g.substr(0, g.size() - 1), "its connection closed");
-        } else {
-          reportLost(g, strf("silent for %.1f s", expiry));
-        }
-      }
-      next_beat = t + std::chrono::microseconds(static_cast<long>(interval * 1e6));
-    }
-  }
-  net.close();
-  io.close();
 }
 
 }  // namespace celeris::wire

@@ -1,13 +1,18 @@
-// A ZeroMQ socket run by its own I/O thread, with heartbeats (zguide "Paranoid Pirate"): the
-// daemon's ROUTER and each participant rank's DEALER. The I/O thread sends a HEARTBEAT to every
-// watched peer each interval, swallows the heartbeats it receives, and reports a watched peer that
-// has been silent for interval x liveness (or whose connection closed) as lost. Everything else
-// passes between the network and the user thread by pointer, through an inproc pair.
+// A ZeroMQ socket with heartbeats (zguide "Paranoid Pirate"): the daemon's ROUTER and each
+// participant rank's DEALER. The user thread sends and receives on the socket itself (no hand-off
+// to another thread on the data path); whoever holds the socket — the user thread inside send()
+// or receive(), else a heartbeat thread that wakes every interval — sends a HEARTBEAT to every
+// watched peer each interval, swallows the heartbeats it receives, and reports a watched peer
+// that has been silent for interval x liveness (or whose connection closed) as lost. Messages
+// that arrive while the user thread computes are taken off the socket by the heartbeat thread
+// (it must see the heartbeats behind them) and queued, by pointer, for the next receive().
 #pragma once
 
-#include <atomic>
-#include <future>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
 #include <map>
+#include <mutex>
 #include <memory>
 #include <string>
 #include <thread>
@@ -69,9 +74,19 @@ public:
   const std::string& endpoint() const { return endpoint_; }
 
 private:
-  void run(Kind kind, std::string endpoint, std::string identity, Options options,
-           std::shared_ptr<std::promise<std::string>> ready);
-  void control(const std::string& verb, const std::string& peer);
+  using Clock = std::chrono::steady_clock;
+  /// What came off the socket before the user asked for it: a message's frames, or a peer lost.
+  struct Pending {
+    std::string peer;
+    std::vector<zmq::message_t> frames;  ///< empty for a lost peer
+    std::string lost;                    ///< how the peer was lost
+  };
+  void beat();  ///< the heartbeat thread
+  // with mu_ held:
+  void drain();                      ///< everything waiting on the socket into pending_
+  void duties(Clock::time_point t);  ///< heartbeats and liveness, when due
+  bool sendNet(const std::string& peer, std::vector<zmq::message_t>& body);
+  void reportLost(const std::string& peer, const std::string& why);
 
   struct Segments {
     std::shared_ptr<SegmentWriter> out;
@@ -79,9 +94,18 @@ private:
   };
   std::map<std::string, Segments> segments_;  ///< by peer; the user thread's only
   Traffic sent_, received_;
+  Kind kind_;
+  double interval_ = 0.25, expiry_ = 2.0;  ///< s
   zmq::context_t ctx_;
-  zmq::socket_t user_;
-  std::string inproc_;
+  std::mutex mu_;  ///< the socket and the state below; held by one thread at a time
+  zmq::socket_t net_;
+  std::deque<Pending> pending_;
+  std::map<std::string, Clock::time_point> watched_;  ///< peer -> last heard
+  Clock::time_point next_beat_;
+  bool closed_ = false;
+  std::mutex stop_mu_;  ///< the heartbeat thread's sleep
+  std::condition_variable stop_cv_;
+  bool stop_ = false;
   std::string endpoint_;
   std::thread io_;
 };

@@ -3,3 +3,5 @@
 add_executable(bench_transport bench_transport.cpp)
 target_link_libraries(bench_transport PRIVATE PkgConfig::ZMQ celeris_wire)
 target_include_directories(bench_transport PRIVATE ${CPPZMQ_INCLUDE})
+add_executable(bench_link bench_link.cpp)
+target_link_libraries(bench_link PRIVATE celeris_wire)
