@@ -32,5 +32,9 @@ lagrange:
   materials:
     slab: {model: linear-elastic, density: 1000, youngs_modulus: 1.6666667e9, poisson_ratio: 0.25}
   boundary: {y-: symmetry, y+: symmetry, z-: symmetry, z+: symmetry}
-coupling: {method: mifem, scheme: css-offset, dt_safety: 0.5}
+# One sample per element (coupling.samples: 1): the slab's elements are one cell long in x and z
+# (and uniform in y), and with k = 2 every acceptance number came out the same to 1 % (css-offset:
+# L1 1.537e-3 vs 1.549e-3 with k = 1, plateau -0.224 % both, reflection 0.897 % both, momentum
+# 2.47e-4 vs 2.49e-4, energy 1.52e-4 vs 1.53e-4; css likewise) at 8 times the samples to deposit.
+coupling: {method: mifem, scheme: css-offset, dt_safety: 0.5, samples: 1}
 reference: {kind: linear-acoustic-riemann}
