@@ -673,7 +673,7 @@ struct CellUnits {
   /// x in cell units along d, and whether it lies on the grid (within 1e-9 of a cell).
   double units(const double* x, int d, bool& inside) const {
     const double s = (x[d] - lower[d]) * inv_h[d];
-    inside = inside && s >= -1e-9 && s <= n[d] + 1e-9;
+    inside = inside & (s >= -1e-9) & (s <= n[d] + 1e-9);  // no branches
     return s;
   }
 };
@@ -848,59 +848,181 @@ bool interpolateStress(const GridGeom& g, WindowView& w, const double* x, double
 }
 
 namespace {
-/// The 2x2 Gauss rule on the bilinear quad (weights 1): the shape functions at each point.
+/// Lane helpers for faceTraction(): floor, and whether every lane of a comparison holds (AVX
+/// builtins with -march=native, lane by lane otherwise).
+typedef long V4l __attribute__((vector_size(32)));
+inline V4 floor4(V4 v) {
+#if defined(__AVX__)
+  return __builtin_ia32_roundpd256(v, 0x01);  // _MM_FROUND_TO_NEG_INF
+#else
+  return V4{std::floor(v[0]), std::floor(v[1]), std::floor(v[2]), std::floor(v[3])};
+#endif
+}
+inline bool all4(V4l m) {
+#if defined(__AVX__)
+  return __builtin_ia32_movmskpd256(reinterpret_cast<V4>(m)) == 15;
+#else
+  return (m[0] & m[1] & m[2] & m[3]) != 0;
+#endif
+}
+inline V4 lane(V4 v, int k) { return V4{v[k], v[k], v[k], v[k]}; }
+inline V4 bcast(double v) { return V4{v, v, v, v}; }
+
+/// The 2x2 Gauss rule on the bilinear quad (weights 1), the 4 points as the 4 lanes of a V4
+/// (point gp at s = -+g by bit 0, t = -+g by bit 1): the shape functions N_b and their s and t
+/// derivatives at the points, N by point over the corners, and the grid's constants.
 struct FaceGauss {
-  double gq = 1.0 / std::sqrt(3.0);
-  double Nq[4][4];
-  FaceGauss() {
+  V4 N[4], Ns[4], Nt[4];  ///< corner b: N_b, dN_b/ds, dN_b/dt at the 4 points
+  V4 Nrow[4];             ///< point gp: N_0..N_3 there
+  V4 lower[3], inv_h[3];  ///< grid origin and 1 / h, in every lane
+  V4 c_lo[3], c_hi[3];    ///< interior lower centres i: c_lo <= i < c_hi (window and grid)
+  double nc0 = 0, nc01 = 0, wlo[3] = {0, 0, 0};
+  FaceGauss(const GridGeom& g, const WindowView& w) {
+    const double gq = 1.0 / std::sqrt(3.0);
     constexpr double sb[4] = {-1, 1, 1, -1}, tb[4] = {-1, -1, 1, 1};
     for (int gp = 0; gp < 4; ++gp) {
       const double s = (gp & 1) ? gq : -gq, t = (gp & 2) ? gq : -gq;
-      for (int b = 0; b < 4; ++b) Nq[gp][b] = 0.25 * (1 + s * sb[b]) * (1 + t * tb[b]);
+      for (int b = 0; b < 4; ++b) {
+        N[b][gp]    = 0.25 * (1 + s * sb[b]) * (1 + t * tb[b]);
+        Ns[b][gp]   = 0.25 * sb[b] * (1 + t * tb[b]);
+        Nt[b][gp]   = 0.25 * tb[b] * (1 + s * sb[b]);
+        Nrow[gp][b] = N[b][gp];
+      }
+    }
+    for (int d = 0; d < 3; ++d) {
+      lower[d] = bcast(g.lower[d]);
+      inv_h[d] = bcast(1.0 / g.h[d]);  // as CellUnits
+      c_lo[d]  = bcast(static_cast<double>(std::max(0L, w.lo[d])));
+      c_hi[d]  = bcast(static_cast<double>(std::min(g.n[d], w.hi[d]) - 1));
+      wlo[d]   = static_cast<double>(w.lo[d]);
+    }
+    nc0  = static_cast<double>(w.nc[0]);
+    nc01 = static_cast<double>(w.nc[0] * w.nc[1]);
+  }
+};
+
+/// The last 4 interior stencils the faces' Gauss points fell in (round robin): the local window
+/// index of each one's lower corner cell, whether its 8 corner cells are all mostly real, and
+/// their stresses, each in all 4 lanes (sig[c][m]: one multiply-add per corner and component
+/// for the 4 points).
+struct FaceStencils {
+  double base[4]   = {-1, -1, -1, -1};  ///< -1: none yet
+  bool all_real[4] = {false, false, false, false};
+  V4 sig[4][8][6];
+  int next = 0;
+  int find(const WindowView& w, double b) {
+    for (int k = 0; k < 4; ++k) {
+      if (base[k] == b) return k;
+    }
+    const int k = next;
+    next        = (next + 1) & 3;
+    const long b0 = static_cast<long>(b), sy = w.nc[0], sz = w.nc[0] * w.nc[1];
+    base[k]       = b;
+    all_real[k]   = true;
+    for (int c = 0; c < 8; ++c) {
+      const long cell = b0 + (c & 1) + ((c >> 1) & 1) * sy + (c >> 2) * sz;
+      all_real[k]     = all_real[k] && w.fraction[cell] <= 0.5;
+      for (int m = 0; m < 6; ++m) sig[k][c][m] = bcast(w.cell_stress[6 * cell + m]);
+    }
+    return k;
+  }
+  /// sigma at the 4 points by the trilinear weights in stencil e, whose lower centre is that of
+  /// point k (sc: the points in units of cell centres, fl: their floors).
+  void sum(int e, const V4* sc, const V4* fl, int k, V4* sigma) const {
+    V4 wx[2], wy[2], wz[2];
+    wx[1] = sc[0] - lane(fl[0], k), wy[1] = sc[1] - lane(fl[1], k), wz[1] = sc[2] - lane(fl[2], k);
+    wx[0] = 1.0 - wx[1], wy[0] = 1.0 - wy[1], wz[0] = 1.0 - wz[1];
+    V4 wgt[8];
+    for (int c = 0; c < 8; ++c) wgt[c] = wx[c & 1] * wy[(c >> 1) & 1] * wz[c >> 2];
+    for (int m = 0; m < 6; ++m) sigma[m] = wgt[0] * sig[e][0][m];
+    for (int c = 1; c < 8; ++c) {
+      for (int m = 0; m < 6; ++m) sigma[m] += wgt[c] * sig[e][c][m];
     }
   }
 };
 
-/// The nodal forces F[b] (x y z, 0) of face f, summed over its Gauss points.
+/// The nodal forces of face f, by component over its 4 corners (F[d][b]), summed over its
+/// Gauss points. The 4 points in the lanes of V4s: geometry, normal, cell units; when every
+/// point lies in an interior stencil of mostly real cells (the common case) the stress is the
+/// trilinear sum over the 8 corners in the lanes too, once per distinct stencil of the face,
+/// else each point takes stressAtCached(). Either way sigma = sum_c w_c sigma_c in the order of
+/// the corners, with the weights ((1 - f | f)_x (1 - f | f)_y)(1 - f | f)_z.
 inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, const double* x,
                          const int64_t* faces, size_t f, const FaceGauss& q, StencilCache& cache,
-                         V4* F, KernelCounts& counts) {
-  const double gq = q.gq;
-  double X[4][3];
+                         FaceStencils& fs, V4* F, KernelCounts& counts) {
+  V4 xg[3], xs[3], xt[3];  // X, dX/ds and dX/dt at the 4 points, by component
+  for (int d = 0; d < 3; ++d) xg[d] = xs[d] = xt[d] = V4{0, 0, 0, 0};
   for (int b = 0; b < 4; ++b) {
-    F[b] = V4{0, 0, 0, 0};
-    const int64_t id = faces[4 * f + b];
-    for (int d = 0; d < 3; ++d) X[b][d] = x[3 * id + d];
+    const double* X = x + 3 * faces[4 * f + b];
+    for (int d = 0; d < 3; ++d) {
+      const V4 Xd = bcast(X[d]);
+      xg[d] += Xd * q.N[b];
+      xs[d] += Xd * q.Ns[b];
+      xt[d] += Xd * q.Nt[b];
+    }
   }
-  // the bilinear face X(s, t) = c + s e_s + t e_t + s t e_st (corner b at (sb[b], tb[b]))
-  double c[3], es[3], et[3], est[3];
+  const V4 nA[3] = {xs[1] * xt[2] - xs[2] * xt[1], xs[2] * xt[0] - xs[0] * xt[2],
+                    xs[0] * xt[1] - xs[1] * xt[0]};  // n dS (Gauss weight 1)
+  V4 sc[3], fl[3];
+  V4l interior = V4l{-1, -1, -1, -1};
   for (int d = 0; d < 3; ++d) {
-    c[d]   = 0.25 * (X[0][d] + X[1][d] + X[2][d] + X[3][d]);
-    es[d]  = 0.25 * (-X[0][d] + X[1][d] + X[2][d] - X[3][d]);
-    et[d]  = 0.25 * (-X[0][d] - X[1][d] + X[2][d] + X[3][d]);
-    est[d] = 0.25 * (X[0][d] - X[1][d] + X[2][d] - X[3][d]);
+    sc[d] = (xg[d] - q.lower[d]) * q.inv_h[d] - 0.5;  // in units of cell centres
+    fl[d] = floor4(sc[d]);
+    interior &= (fl[d] >= q.c_lo[d]) & (fl[d] < q.c_hi[d]);
+  }
+  V4 sig[6] = {};
+  bool lanes = false, ok[4] = {true, true, true, true};
+  if (all4(interior)) {
+    const V4 base = (fl[0] - q.wlo[0]) + q.nc0 * (fl[1] - q.wlo[1]) + q.nc01 * (fl[2] - q.wlo[2]);
+    if (all4(base == lane(base, 0))) {  // the common case: the 4 points in one stencil
+      const int e = fs.find(w, base[0]);
+      lanes       = fs.all_real[e];
+      if (lanes) fs.sum(e, sc, fl, 0, sig);
+    } else {
+      // each distinct stencil of the face for the points in it (point k the first in its),
+      // summed as soon as found (the next find() may replace its entry)
+      lanes = true;
+      for (int k = 0; k < 4 && lanes; ++k) {
+        bool seen = false;
+        for (int j = 0; j < k; ++j) seen = seen || base[j] == base[k];
+        if (seen) continue;
+        const int e = fs.find(w, base[k]);
+        lanes       = fs.all_real[e];
+        if (!lanes) break;
+        V4 sk[6];
+        fs.sum(e, sc, fl, k, sk);
+        const V4l in = base == lane(base, k);
+        for (int m = 0; m < 6; ++m) sig[m] = in ? sk[m] : sig[m];
+      }
+    }
+  }
+  if (!lanes) {
+    double S[6][4];
+    for (int gp = 0; gp < 4; ++gp) {
+      const double xp[3] = {xg[0][gp], xg[1][gp], xg[2][gp]};
+      double sp[6];
+      if (stressAtCached(g, u, w, xp, sp, counts, cache)) {
+        for (int m = 0; m < 6; ++m) S[m][gp] = sp[m];
+      } else {
+        if (counts.first_bad < 0) counts.first_bad = static_cast<long>(f);
+        ok[gp] = false;
+        for (int m = 0; m < 6; ++m) S[m][gp] = 0;
+      }
+    }
+    for (int m = 0; m < 6; ++m) sig[m] = load4(S[m]);
+  }
+  V4 tr[3];
+  for (int i = 0; i < 3; ++i) {
+    tr[i] = sig[kSym[i][0]] * nA[0] + sig[kSym[i][1]] * nA[1] + sig[kSym[i][2]] * nA[2];
   }
   for (int gp = 0; gp < 4; ++gp) {
-    const double s = (gp & 1) ? gq : -gq, t = (gp & 2) ? gq : -gq;
-    double xs[3], xt[3], xg[3];  // dX/ds, dX/dt and X at the Gauss point
-    for (int d = 0; d < 3; ++d) {
-      xs[d] = es[d] + t * est[d];
-      xt[d] = et[d] + s * est[d];
-      xg[d] = c[d] + s * es[d] + t * (et[d] + s * est[d]);
-    }
-    const double nA[3] = {xs[1] * xt[2] - xs[2] * xt[1], xs[2] * xt[0] - xs[0] * xt[2],
-                          xs[0] * xt[1] - xs[1] * xt[0]};  // n dS (Gauss weight 1)
-    double sig[6];
-    if (!stressAtCached(g, u, w, xg, sig, counts, cache)) {
-      if (counts.first_bad < 0) counts.first_bad = static_cast<long>(f);
-      continue;
-    }
-    double tr[3];
-    for (int i = 0; i < 3; ++i) {
-      tr[i] = sig[kSym[i][0]] * nA[0] + sig[kSym[i][1]] * nA[1] + sig[kSym[i][2]] * nA[2];
-    }
-    const V4 t4 = {tr[0], tr[1], tr[2], 0.0};
-    for (int b = 0; b < 4; ++b) F[b] += q.Nq[gp][b] * t4;
+    // a point off the grid or the window adds nothing (its normal may be from a non-finite x)
+    if (!ok[gp]) tr[0][gp] = tr[1][gp] = tr[2][gp] = 0;
+  }
+  for (int d = 0; d < 3; ++d) {
+    V4 s = lane(tr[d], 0) * q.Nrow[0];
+    for (int gp = 1; gp < 4; ++gp) s += lane(tr[d], gp) * q.Nrow[gp];
+    F[d] = s;
   }
 }
 
@@ -924,15 +1046,16 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
               double* power_background, KernelCounts& counts) noexcept {
   for (size_t i = 0; i < 3 * n_nodes; ++i) node_force[i] = 0;
   const CellUnits u(g);
-  const FaceGauss q;
+  const FaceGauss q(g, w);
   StencilCache cache;
+  FaceStencils fs;
   for (size_t f = 0; f < n_faces; ++f) {
     if (wetted && !wetted[f]) continue;
-    V4 F[4];  // the face's nodal forces (x y z, 0)
-    faceTraction(g, u, w, x, faces, f, q, cache, F, counts);
+    V4 F[3];  // the face's nodal forces, by component over its corners
+    faceTraction(g, u, w, x, faces, f, q, cache, fs, F, counts);
     // the face's 4 nodal forces, summed over its Gauss points first (one scatter per face)
     for (int b = 0; b < 4; ++b) {
-      for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += F[b][d];
+      for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += F[d][b];
     }
   }
   *power_background = backgroundPower(u, w, n_nodes, x, node_force);
@@ -942,13 +1065,14 @@ void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_b
                    size_t f_end, const int64_t* faces, const uint8_t* wetted,
                    double* face_force, KernelCounts& counts) noexcept {
   const CellUnits u(g);
-  const FaceGauss q;
+  const FaceGauss q(g, w);
   StencilCache cache;
+  FaceStencils fs;
   for (size_t f = f_begin; f < f_end; ++f) {
     if (wetted && !wetted[f]) continue;
-    V4 F[4];
-    faceTraction(g, u, w, x, faces, f, q, cache, F, counts);
-    for (int b = 0; b < 4; ++b) store4(face_force + 16 * f + 4 * b, F[b]);
+    V4 F[3];
+    faceTraction(g, u, w, x, faces, f, q, cache, fs, F, counts);
+    for (int d = 0; d < 3; ++d) store4(face_force + 16 * f + 4 * d, F[d]);
   }
 }
 
@@ -959,7 +1083,7 @@ void tractionScatter(size_t n_nodes, size_t n_faces, const int64_t* faces,
   for (size_t f = 0; f < n_faces; ++f) {
     if (wetted && !wetted[f]) continue;
     for (int b = 0; b < 4; ++b) {
-      for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += face_force[16 * f + 4 * b + d];
+      for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += face_force[16 * f + 4 * d + b];
     }
   }
 }

@@ -195,11 +195,11 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
               double* power_background, KernelCounts& counts) noexcept;
 
 /// traction() split for threads: tractionFaces() writes the nodal forces of the wetted faces
-/// [f_begin, f_end) into face_force (F x 4 nodes x 4: x y z, unused), each thread with its own
-/// w.real_stress / w.real_state scratch; tractionScatter() then sums them into node_force in the
-/// order of the faces; tractionPowerTerms() forms each loaded node's f_a . v^E(x_a) for the
-/// nodes [i_begin, i_end), and tractionPowerSum() adds them in the order of the nodes: the same
-/// values as traction().
+/// [f_begin, f_end) into face_force (F x 16: x of the face's 4 nodes, then y, z, 4 unused),
+/// each thread with its own w.real_stress / w.real_state scratch; tractionScatter() then sums
+/// them into node_force in the order of the faces; tractionPowerTerms() forms each loaded
+/// node's f_a . v^E(x_a) for the nodes [i_begin, i_end), and tractionPowerSum() adds them in the
+/// order of the nodes: the same values as traction().
 void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_begin,
                    size_t f_end, const int64_t* faces, const uint8_t* wetted,
                    double* face_force, KernelCounts& counts) noexcept;
