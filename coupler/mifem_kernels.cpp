@@ -812,34 +812,6 @@ inline bool stressAtCached(const GridGeom& g, const CellUnits& u, WindowView& w,
   return true;
 }
 
-/// Background velocity at x by the trilinear nodal shape functions of its cell (false outside
-/// the grid or when a node of the cell lies outside the window).
-inline bool velocityAt(const CellUnits& u, const WindowView& w, const double* x, double* v) {
-  double s[3];
-  bool inside = true;
-  for (int d = 0; d < 3; ++d) s[d] = u.units(x, d, inside);
-  if (!inside) return false;
-  long base = 0;
-  double wt[3][2];
-  const long stride[3] = {1, w.nn[0], w.nn[0] * w.nn[1]};
-  for (int d = 0; d < 3; ++d) {
-    const long i = clampl(static_cast<long>(std::floor(s[d])), 0, u.cells[d] - 1);
-    if (i < w.lo[d] || i + 1 > w.hi[d]) return false;
-    double f = s[d] - static_cast<double>(i);
-    f        = f < 0 ? 0 : (f > 1 ? 1 : f);
-    wt[d][0] = 1 - f;
-    wt[d][1] = f;
-    base += (i - w.lo[d]) * stride[d];
-  }
-  v[0] = v[1] = v[2] = 0;
-  for (int c = 0; c < 8; ++c) {
-    const int b0 = c & 1, b1 = (c >> 1) & 1, b2 = (c >> 2) & 1;
-    const double wgt = wt[0][b0] * wt[1][b1] * wt[2][b2];
-    const double* ve = w.node_velocity + 3 * (base + b0 * stride[0] + b1 * stride[1] + b2 * stride[2]);
-    for (int d = 0; d < 3; ++d) v[d] += wgt * ve[d];
-  }
-  return true;
-}
 }  // namespace
 
 bool interpolateStress(const GridGeom& g, WindowView& w, const double* x, double* sigma,
@@ -1026,16 +998,95 @@ inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, c
   }
 }
 
+/// (p[0], p[1], p[2], 0) in one load that reads nothing past p[2] (AVX masked load).
+inline V4 load3v(const double* p) {
+#if defined(__AVX__)
+  typedef long long V4q __attribute__((vector_size(32)));
+  return __builtin_ia32_maskloadpd256(reinterpret_cast<const V4*>(p), V4q{-1, -1, -1, 0});
+#else
+  return V4{p[0], p[1], p[2], 0.0};
+#endif
+}
+
+/// The grid and window constants of nodePower(), in every lane.
+struct NodeLanes {
+  V4 lower[3], inv_h[3], top[3], cmax[3], wlo[3], whi1[3];
+  double nn0, nn01;
+  long off[8];  ///< the 8 nodes of a cell from its first, in doubles of node_velocity
+  NodeLanes(const GridGeom& g, const WindowView& w) {
+    for (int d = 0; d < 3; ++d) {
+      lower[d] = bcast(g.lower[d]);
+      inv_h[d] = bcast(1.0 / g.h[d]);  // as CellUnits
+      top[d]   = bcast(static_cast<double>(g.n[d]) + 1e-9);
+      cmax[d]  = bcast(static_cast<double>(g.n[d] - 1));
+      wlo[d]   = bcast(static_cast<double>(w.lo[d]));
+      whi1[d]  = bcast(static_cast<double>(w.hi[d] - 1));
+    }
+    nn0  = static_cast<double>(w.nn[0]);
+    nn01 = static_cast<double>(w.nn[0] * w.nn[1]);
+    for (int c = 0; c < 8; ++c) {
+      off[c] = 3 * ((c & 1) + ((c >> 1) & 1) * w.nn[0] + (c >> 2) * w.nn[0] * w.nn[1]);
+    }
+  }
+};
+
+/// f_a . v^E(x_a) for the nodes a = i .. i + n - 1 (n <= 4), the nodes in the lanes of V4s:
+/// v^E by the trilinear nodal shape functions of the cell containing x_a (the cell clamped into
+/// the grid, the coordinates into the cell); used[k] when the node is
+/// loaded (f_a != 0), on the grid and its cell's nodes in the window. Each lane is computed on
+/// its own, so a node's term does not depend on which nodes share its call.
+inline void nodePower(const NodeLanes& L, const WindowView& w, const double* x,
+                      const double* node_force, size_t i, int n, double* term, bool* used) {
+  const double* xk[4];  // lanes past n repeat node i
+  for (int k = 0; k < 4; ++k) xk[k] = x + 3 * (i + (k < n ? k : 0));
+  V4 xs[3];
+  for (int d = 0; d < 3; ++d) xs[d] = V4{xk[0][d], xk[1][d], xk[2][d], xk[3][d]};
+  V4l ok = V4l{-1, -1, -1, -1};
+  V4 fl[3], wt[3][2];
+  const V4 zero = bcast(0.0), one = bcast(1.0);
+  for (int d = 0; d < 3; ++d) {
+    const V4 s = (xs[d] - L.lower[d]) * L.inv_h[d];
+    ok &= (s >= -1e-9) & (s <= L.top[d]);
+    V4 c = floor4(s);
+    c    = c < zero ? zero : c;
+    c    = c > L.cmax[d] ? L.cmax[d] : c;
+    ok &= (c >= L.wlo[d]) & (c <= L.whi1[d]);
+    V4 f = s - c;
+    f    = f < zero ? zero : f;
+    f    = f > one ? one : f;
+    fl[d]    = c;
+    wt[d][0] = one - f;
+    wt[d][1] = f;
+  }
+  const V4 base = (fl[0] - L.wlo[0]) + L.nn0 * (fl[1] - L.wlo[1]) + L.nn01 * (fl[2] - L.wlo[2]);
+  V4 wgt[8];
+  for (int c = 0; c < 8; ++c) wgt[c] = wt[0][c & 1] * wt[1][(c >> 1) & 1] * wt[2][c >> 2];
+  for (int k = 0; k < n; ++k) {
+    const double* f = node_force + 3 * (i + k);
+    used[k]         = false;
+    if ((f[0] == 0 && f[1] == 0 && f[2] == 0) || !ok[k]) continue;
+    const double* v0 = w.node_velocity + 3 * static_cast<long>(base[k]);
+    V4 acc           = wgt[0][k] * load3v(v0);
+    for (int c = 1; c < 8; ++c) acc += wgt[c][k] * load3v(v0 + L.off[c]);
+    term[k] = f[0] * acc[0] + f[1] * acc[1] + f[2] * acc[2];
+    used[k] = true;
+  }
+}
+
 /// Background side of the interface power: sum_a f_a . v^E(x_a) = int t . (sum_a N_a v^E(x_a))
-/// (the background velocity interpolated at the loaded nodes, once per node).
-inline double backgroundPower(const CellUnits& u, const WindowView& w, size_t n_nodes,
+/// (the background velocity interpolated at the loaded nodes, once per node), in node order.
+inline double backgroundPower(const GridGeom& g, const WindowView& w, size_t n_nodes,
                               const double* x, const double* node_force) {
+  const NodeLanes L(g, w);
   double power = 0;
-  for (size_t i = 0; i < n_nodes; ++i) {
-    const double* f = node_force + 3 * i;
-    if (f[0] == 0 && f[1] == 0 && f[2] == 0) continue;
-    double ve[3];
-    if (velocityAt(u, w, x + 3 * i, ve)) power += f[0] * ve[0] + f[1] * ve[1] + f[2] * ve[2];
+  for (size_t i = 0; i < n_nodes; i += 4) {
+    const int n = n_nodes - i < 4 ? static_cast<int>(n_nodes - i) : 4;
+    double term[4];
+    bool used[4];
+    nodePower(L, w, x, node_force, i, n, term, used);
+    for (int k = 0; k < n; ++k) {
+      if (used[k]) power += term[k];
+    }
   }
   return power;
 }
@@ -1058,7 +1109,7 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
       for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += F[d][b];
     }
   }
-  *power_background = backgroundPower(u, w, n_nodes, x, node_force);
+  *power_background = backgroundPower(g, w, n_nodes, x, node_force);
 }
 
 void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_begin,
@@ -1091,15 +1142,15 @@ void tractionScatter(size_t n_nodes, size_t n_faces, const int64_t* faces,
 void tractionPowerTerms(const GridGeom& g, const WindowView& w, size_t i_begin, size_t i_end,
                         const double* x, const double* node_force, double* term,
                         uint8_t* used) noexcept {
-  const CellUnits u(g);
-  for (size_t i = i_begin; i < i_end; ++i) {
-    const double* f = node_force + 3 * i;
-    used[i] = 0;
-    if (f[0] == 0 && f[1] == 0 && f[2] == 0) continue;
-    double ve[3];
-    if (velocityAt(u, w, x + 3 * i, ve)) {
-      term[i] = f[0] * ve[0] + f[1] * ve[1] + f[2] * ve[2];
-      used[i] = 1;
+  const NodeLanes L(g, w);
+  for (size_t i = i_begin; i < i_end; i += 4) {
+    const int n = i_end - i < 4 ? static_cast<int>(i_end - i) : 4;
+    double t[4];
+    bool u[4];
+    nodePower(L, w, x, node_force, i, n, t, u);
+    for (int k = 0; k < n; ++k) {
+      used[i + k] = u[k] ? 1 : 0;
+      if (u[k]) term[i + k] = t[k];
     }
   }
 }
