@@ -377,6 +377,18 @@ TEST(MifemKernels, TractionOfALinearStressIsItsDivergenceTimesVolume) {
   const double lo[3] = {-0.37, -0.29, -0.21}, hi[3] = {0.41, 0.33, 0.27};
   BoxMesh m(lo, hi, 6, 5, 4, 0.25, 9);
   const double V = surfaceVolume(m);
+  // a linear background velocity, which the trilinear nodal interpolation reproduces: the
+  // background side of the power is then sum_a f_a . v(x_a), formed here from the forces
+  auto vel = [](const double* x, double* v) {
+    v[0] = 3 + 2 * x[0] - x[1];
+    v[1] = -1 + 0.5 * x[2];
+    v[2] = 2 - x[0] + 4 * x[1] + x[2];
+  };
+  for (long n = 0; n < win.w.nodes(); ++n) {
+    double x[3];
+    win.nodePos(g, n, x);
+    vel(x, &win.vel[3 * n]);
+  }
   // fraction 0 everywhere (no substitution): the interpolant is exact, so is the 2x2 rule
   KernelCounts c;
   std::vector<double> f(3 * m.nodes());
@@ -392,6 +404,18 @@ TEST(MifemKernels, TractionOfALinearStressIsItsDivergenceTimesVolume) {
   std::printf("linear stress: |sum f - V div sigma| = %.3e N (V div sigma ~ %.3e N)\n", worst,
               2.7e8 * V);
   EXPECT_LT(worst, 1e-9 * 2.7e8 * V);
+  double expected = 0, scale = 0;
+  for (size_t i = 0; i < m.nodes(); ++i) {
+    double v[3];
+    vel(&m.x[3 * i], v);
+    for (int a = 0; a < 3; ++a) {
+      expected += f[3 * i + a] * v[a];
+      scale += std::abs(f[3 * i + a] * v[a]);
+    }
+  }
+  std::printf("  power of a linear velocity: %.6e W, sum f . v(x) %.6e W\n", power, expected);
+  EXPECT_GT(scale, 0.0);
+  EXPECT_NEAR(power, expected, 1e-12 * scale);
 }
 
 namespace {
