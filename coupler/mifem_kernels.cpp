@@ -889,13 +889,16 @@ struct FaceStencils {
     const int k = next;
     next        = (next + 1) & 3;
     const long b0 = static_cast<long>(b), sy = w.nc[0], sz = w.nc[0] * w.nc[1];
-    base[k]       = b;
-    all_real[k]   = true;
+    const long cell[8] = {b0,      b0 + 1,      b0 + sy,      b0 + sy + 1,
+                          b0 + sz, b0 + sz + 1, b0 + sy + sz, b0 + sy + sz + 1};
+    bool real = true;
     for (int c = 0; c < 8; ++c) {
-      const long cell = b0 + (c & 1) + ((c >> 1) & 1) * sy + (c >> 2) * sz;
-      all_real[k]     = all_real[k] && w.fraction[cell] <= 0.5;
-      for (int m = 0; m < 6; ++m) sig[k][c][m] = bcast(w.cell_stress[6 * cell + m]);
+      real = real & (w.fraction[cell[c]] <= 0.5);
+      const double* sc = w.cell_stress + 6 * cell[c];
+      for (int m = 0; m < 6; ++m) sig[k][c][m] = bcast(sc[m]);
     }
+    base[k]     = b;
+    all_real[k] = real;
     return k;
   }
   /// sigma at the 4 points by the trilinear weights in stencil e, whose lower centre is that of
@@ -923,8 +926,14 @@ inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, c
                          const int64_t* faces, size_t f, const FaceGauss& q, StencilCache& cache,
                          FaceStencils& fs, V4* F, KernelCounts& counts) {
   V4 xg[3], xs[3], xt[3];  // X, dX/ds and dX/dt at the 4 points, by component
-  for (int d = 0; d < 3; ++d) xg[d] = xs[d] = xt[d] = V4{0, 0, 0, 0};
-  for (int b = 0; b < 4; ++b) {
+  {
+    const double* X = x + 3 * faces[4 * f];
+    for (int d = 0; d < 3; ++d) {
+      const V4 Xd = bcast(X[d]);
+      xg[d] = Xd * q.N[0], xs[d] = Xd * q.Ns[0], xt[d] = Xd * q.Nt[0];
+    }
+  }
+  for (int b = 1; b < 4; ++b) {
     const double* X = x + 3 * faces[4 * f + b];
     for (int d = 0; d < 3; ++d) {
       const V4 Xd = bcast(X[d]);
@@ -942,7 +951,7 @@ inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, c
     fl[d] = floor4(sc[d]);
     interior &= (fl[d] >= q.c_lo[d]) & (fl[d] < q.c_hi[d]);
   }
-  V4 sig[6] = {};
+  V4 sig[6];
   bool lanes = false, ok[4] = {true, true, true, true};
   if (all4(interior)) {
     const V4 base = (fl[0] - q.wlo[0]) + q.nc0 * (fl[1] - q.wlo[1]) + q.nc01 * (fl[2] - q.wlo[2]);
@@ -963,8 +972,8 @@ inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, c
         if (!lanes) break;
         V4 sk[6];
         fs.sum(e, sc, fl, k, sk);
-        const V4l in = base == lane(base, k);
-        for (int m = 0; m < 6; ++m) sig[m] = in ? sk[m] : sig[m];
+        const V4l in = base == lane(base, k);  // (point 0's stencil: every lane, others after)
+        for (int m = 0; m < 6; ++m) sig[m] = k == 0 ? sk[m] : (in ? sk[m] : sig[m]);
       }
     }
   }
