@@ -922,9 +922,11 @@ struct FaceStencils {
 /// trilinear sum over the 8 corners in the lanes too, once per distinct stencil of the face,
 /// else each point takes stressAtCached(). Either way sigma = sum_c w_c sigma_c in the order of
 /// the corners, with the weights ((1 - f | f)_x (1 - f | f)_y)(1 - f | f)_z.
-inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, const double* x,
-                         const int64_t* faces, size_t f, const FaceGauss& q, StencilCache& cache,
-                         FaceStencils& fs, V4* F, KernelCounts& counts) {
+[[gnu::always_inline]] inline void faceTraction(const GridGeom& g, const CellUnits& u,
+                                                WindowView& w, const double* x,
+                                                const int64_t* faces, size_t f,
+                                                const FaceGauss& q, StencilCache& cache,
+                                                FaceStencils& fs, V4* F, KernelCounts& counts) {
   V4 xg[3], xs[3], xt[3];  // X, dX/ds and dX/dt at the 4 points, by component
   {
     const double* X = x + 3 * faces[4 * f];
@@ -951,7 +953,7 @@ inline void faceTraction(const GridGeom& g, const CellUnits& u, WindowView& w, c
     fl[d] = floor4(sc[d]);
     interior &= (fl[d] >= q.c_lo[d]) & (fl[d] < q.c_hi[d]);
   }
-  V4 sig[6];
+  V4 sig[6] = {};  // (every path writes all 6; the zeros keep the compiler sure of it)
   bool lanes = false, ok[4] = {true, true, true, true};
   if (all4(interior)) {
     const V4 base = (fl[0] - q.wlo[0]) + q.nc0 * (fl[1] - q.wlo[1]) + q.nc01 * (fl[2] - q.wlo[2]);
