@@ -873,21 +873,22 @@ struct FaceGauss {
   }
 };
 
-/// The last 4 interior stencils the faces' Gauss points fell in (round robin): the local window
-/// index of each one's lower corner cell, whether its 8 corner cells are all mostly real, and
-/// their stresses, each in all 4 lanes (sig[c][m]: one multiply-add per corner and component
-/// for the 4 points).
+/// The interior stencils the faces' Gauss points fell in, 64 slots by the local window index of
+/// the lower corner cell (a row of faces revisits a row of stencils: ~40 on the exchange
+/// benchmark): whether the 8 corner cells are all mostly real, and their stresses, each in all
+/// 4 lanes (sig[c][m]: one multiply-add per corner and component for the 4 points). ~100 kB of
+/// the caller's stack, valid for one call (the window's data do not change during it).
 struct FaceStencils {
-  double base[4]   = {-1, -1, -1, -1};  ///< -1: none yet
-  bool all_real[4] = {false, false, false, false};
-  V4 sig[4][8][6];
-  int next = 0;
+  static constexpr int kSlots = 64;
+  double base[kSlots];  ///< -1: none yet
+  bool all_real[kSlots];
+  V4 sig[kSlots][8][6];
+  FaceStencils() {
+    for (int k = 0; k < kSlots; ++k) base[k] = -1, all_real[k] = false;
+  }
   int find(const WindowView& w, double b) {
-    for (int k = 0; k < 4; ++k) {
-      if (base[k] == b) return k;
-    }
-    const int k = next;
-    next        = (next + 1) & 3;
+    const int k = static_cast<int>(static_cast<long>(b) & (kSlots - 1));
+    if (base[k] == b) return k;
     const long b0 = static_cast<long>(b), sy = w.nc[0], sz = w.nc[0] * w.nc[1];
     const long cell[8] = {b0,      b0 + 1,      b0 + sy,      b0 + sy + 1,
                           b0 + sz, b0 + sz + 1, b0 + sy + sz, b0 + sy + sz + 1};
