@@ -1127,6 +1127,81 @@ inline bool inverseMap(const TrilinearPoly& X, const double* x, double* xi) noex
 }
 
 inline double clamp1(double v) { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v); }
+
+inline V4 min4(V4 a, V4 b) { return a < b ? a : b; }
+inline V4 max4(V4 a, V4 b) { return a > b ? a : b; }
+/// std::ceil / std::floor per lane (one vroundpd with AVX)
+inline V4 ceil4(V4 v) {
+#if defined(__AVX__)
+  return __builtin_ia32_roundpd256(v, 0x0A);  // towards +inf, no precision exception
+#else
+  return V4{std::ceil(v[0]), std::ceil(v[1]), std::ceil(v[2]), std::ceil(v[3])};
+#endif
+}
+inline V4 floor4(V4 v) {
+#if defined(__AVX__)
+  return __builtin_ia32_roundpd256(v, 0x09);  // towards -inf, no precision exception
+#else
+  return V4{std::floor(v[0]), std::floor(v[1]), std::floor(v[2]), std::floor(v[3])};
+#endif
+}
+inline bool anyLane3(V4i m) { return (m[0] | m[1] | m[2]) != 0; }
+inline double sumAbs3(V4 d) { return std::fabs(d[0]) + std::fabs(d[1]) + std::fabs(d[2]); }
+
+/// The inverse of a trilinear hex's map by the chord method: its Jacobian at the centre J0
+/// (the columns c[1..3]) inverted once per element, then per point
+///   xi_1 = -J0^-1 (c[0] - x)   (inverseMap()'s first Newton step, the same operations), and
+///   xi_{k+1} = xi_1 - J0^-1 N(xi_k),  N = rs c[4] + st c[5] + rt c[6] + rst c[7],
+/// which is x_{k+1} = x_k - J0^-1 f(x_k) with f the residual: no division and no cross product
+/// per point and iteration, just the 4 vectors J0^-1 c[4..7] (0 for a parallelepiped, which the
+/// first step solves). It converges linearly, at a rate of the size of those vectors (~1e-7 for
+/// the seed's slab elements: 3 steps, as Newton); a point where it does not contract by half
+/// per step or leaves |xi| < 4 goes to inverseMap() (full Newton from the centre).
+struct HexInverse {
+  V4 k0, k1, k2;   ///< J0's adjugate by columns: J0^-1 f = (f0 k0 + f1 k1 + f2 k2) / det J0
+  double inv = 0;  ///< -1 / det J0
+  V4 g[4];         ///< J0^-1 c[4..7]
+  bool ok = false; ///< det J0 != 0 (inverseMap() fails at its first step otherwise)
+  void set(const TrilinearPoly& X) {
+    const V4* c = X.c;
+    const V4 bc = cross(c[2], c[3]), ca = cross(c[3], c[1]), ab = cross(c[1], c[2]);
+    const double det = dot3(c[1], bc);
+    ok = std::fabs(det) > 0;
+    if (!ok) return;
+    inv = -1.0 / det;
+    k0 = V4{bc[0], ca[0], ab[0], 0.0};
+    k1 = V4{bc[1], ca[1], ab[1], 0.0};
+    k2 = V4{bc[2], ca[2], ab[2], 0.0};
+    for (int m = 0; m < 4; ++m) g[m] = adj(c[4 + m]) * (-inv);
+  }
+  V4 adj(V4 f) const { return f[0] * k0 + f[1] * k1 + f[2] * k2; }
+  /// Natural coordinates of xn (lane 3 0): false where inverseMap() is false.
+  bool solve(const TrilinearPoly& X, V4 xn, V4& xi) const noexcept {
+    const V4 zero = {0, 0, 0, 0}, four = {4, 4, 4, 4};
+    const V4 d = adj(X.c[0] - xn) * inv;
+    xi = zero + d;
+    if (anyLane3(!(abs4(xi) < four))) return false;
+    double step = sumAbs3(d);
+    if (X.affine || step < 1e-12) return true;
+    const V4 xl = xi;
+    for (int it = 1; it < 16; ++it) {
+      const double r = xi[0], s = xi[1], t = xi[2], rs = r * s;
+      const V4 nx = xl - ((rs * g[0] + (s * t) * g[1]) + ((r * t) * g[2] + (rs * t) * g[3]));
+      const double next = sumAbs3(nx - xi);
+      if (anyLane3(!(abs4(nx) < four)) || !(next < 0.5 * step)) break;
+      xi = nx;
+      // converged as inverseMap() (a step below 1e-12) with the error left, about
+      // next^2 / (step - next) for a linear rate next / step, below 1e-15 (or the step at
+      // round-off): as close to the root as Newton's quadratic last step
+      if (next < 1e-12 && (next < 1e-15 || next * next < 1e-15 * (step - next))) return true;
+      step = next;
+    }
+    double x3[3] = {xn[0], xn[1], xn[2]}, r3[3];
+    if (!inverseMap(X, x3, r3)) return false;
+    xi = V4{r3[0], r3[1], r3[2], 0.0};
+    return true;
+  }
+};
 }  // namespace
 
 void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
@@ -1148,6 +1223,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   const long ny = w.nn[0], nz = w.nn[0] * w.nn[1];
   const double hmin  = std::fmin(g.h[0], std::fmin(g.h[1], g.h[2]));
   const double delta = 0.5 * hmin;  // the weight's ramp outside the surface
+  const double snap  = 1e-12 * hmin, snap2 = snap * snap;  // on the surface below this
   // this call's nodes: local [nlo, nhi) per direction
   long nlo[3] = {0, 0, 0}, nhi[3] = {w.nn[0], w.nn[1], w.nn[2]};
   nlo[axis] = std::max(0L, n_lo), nhi[axis] = std::min(w.nn[axis], n_hi);
@@ -1159,8 +1235,8 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         for (long i = nlo[0]; i < nhi[0]; ++i) f(row + i);
       }
   };
-  // 1. the nodes to locate: those with some body in their cells (scratch = distance to the
-  //    body: inf until located; -1 for the others): the nodes of every cell with a fraction
+  // 1. the nodes to locate: those with some body in their cells (scratch = squared distance to
+  //    the body: inf until located; -1 for the others): the nodes of every cell with a fraction
   forNodes([&](long n) {
     scratch[n] = -1.0;
     weight[n]  = 0.0;
@@ -1189,10 +1265,19 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   //    for the nodes still outside, skipping an element whose box is farther than the best
   //    distance so far (the clamped point lies in the element, hence in its box). Each node
   //    sees the elements in the same order whatever the loops around it (and whatever the
-  //    node ranges of the calls).
+  //    node ranges of the calls). Distances are compared squared (one square root per node,
+  //    at the end).
   // in the second pass, which node planes (x, y, z) hold a node still to locate: an element
-  // whose grown box misses them in one direction has nothing to do (`planes`, when given)
+  // whose grown box misses them in one direction has nothing to do (`planes`, when given:
+  // per plane the first plane at or after it with such a node, nn[d] for none)
   double* plane[3] = {nullptr, nullptr, nullptr};
+  const V4 glower = {g.lower[0], g.lower[1], g.lower[2], 0.0};
+  const V4 gh     = {g.h[0], g.h[1], g.h[2], 1.0};
+  // the node range of this call (global indices; lane 3 a range [0, 0] that is never empty)
+  const V4 nmin = {double(w.lo[0] + nlo[0]), double(w.lo[1] + nlo[1]), double(w.lo[2] + nlo[2]),
+                   0.0};
+  const V4 nmax = {double(w.lo[0] + nhi[0] - 1), double(w.lo[1] + nhi[1] - 1),
+                   double(w.lo[2] + nhi[2] - 1), 0.0};
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
     if (pass == 1 && planes) {
@@ -1202,60 +1287,54 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         for (long j = nlo[1]; j < nhi[1]; ++j)
           for (long i = nlo[0]; i < nhi[0]; ++i)
             if (scratch[i + ny * j + nz * k] > 0) plane[0][i] = plane[1][j] = plane[2][k] = 1;
+      for (int d = 0; d < 3; ++d) {
+        double next = static_cast<double>(w.nn[d]);
+        for (long i = w.nn[d] - 1; i >= 0; --i) {
+          if (plane[d][i] != 0) next = static_cast<double>(i);
+          plane[d][i] = next;
+        }
+      }
     }
     for (size_t e = 0; e < n_elem; ++e) {
       if (alive && !alive[e]) continue;
-      double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-      for (int c = 0; c < 8; ++c) {
-        const double* p = x + 3 * hex8[8 * e + c];
-        for (int d = 0; d < 3; ++d) {
-          lo[d] = p[d] < lo[d] ? p[d] : lo[d];
-          hi[d] = p[d] > hi[d] ? p[d] : hi[d];
-        }
-      }
-      long r0[3], r1[3];
-      bool empty = false;
-      for (int d = 0; d < 3; ++d) {
-        const double a0 = std::ceil((lo[d] - grow - g.lower[d]) / g.h[d] - 1e-9);
-        const double a1 = std::floor((hi[d] + grow - g.lower[d]) / g.h[d] + 1e-9);
-        r0[d] = std::max<long>(w.lo[d] + nlo[d], static_cast<long>(a0));
-        r1[d] = std::min<long>(w.lo[d] + nhi[d] - 1, static_cast<long>(a1));
-        empty = empty || r1[d] < r0[d];
-        if (plane[d] && !empty) {
-          bool any = false;
-          for (long i = r0[d]; i <= r1[d] && !any; ++i) any = plane[d][i - w.lo[d]] != 0;
-          empty = !any;
-        }
-      }
-      if (empty) continue;
       V4 X[8];
-      for (int c = 0; c < 8; ++c) {
-        const double* p = x + 3 * hex8[8 * e + c];
-        X[c] = V4{p[0], p[1], p[2], 0.0};
+      for (int c = 0; c < 8; ++c) X[c] = load3(x + 3 * hex8[8 * e + c]);
+      V4 lo = X[0], hi = X[0];
+      for (int c = 1; c < 8; ++c) lo = min4(X[c], lo), hi = max4(X[c], hi);
+      // the nodes in the (grown) box, clipped to this call's: the same integer ranges as
+      // ceil((lo - grow - lower) / h - 1e-9) .. floor((hi + grow - lower) / h + 1e-9) per
+      // direction (the same operations, in vector lanes)
+      const V4 r0 = max4(nmin, ceil4((lo - grow - glower) / gh - 1e-9));
+      const V4 r1 = min4(nmax, floor4((hi + grow - glower) / gh + 1e-9));
+      if (anyLane3(r1 < r0)) continue;
+      const long i0 = static_cast<long>(r0[0]), i1 = static_cast<long>(r1[0]);
+      const long j0 = static_cast<long>(r0[1]), j1 = static_cast<long>(r1[1]);
+      const long k0 = static_cast<long>(r0[2]), k1 = static_cast<long>(r1[2]);
+      if (plane[0] && (plane[0][i0 - w.lo[0]] > i1 - w.lo[0] ||
+                       plane[1][j0 - w.lo[1]] > j1 - w.lo[1] ||
+                       plane[2][k0 - w.lo[2]] > k1 - w.lo[2])) {
+        continue;
       }
-      const TrilinearPoly XP(X);
-      bool loaded = false;  // the velocity's polynomial (formed for the first node located)
-      TrilinearPoly VP{};
-      for (long gk = r0[2]; gk <= r1[2]; ++gk) {
-        for (long gj = r0[1]; gj <= r1[1]; ++gj) {
+      // the element's polynomials and inverse, formed for the first node to locate in it
+      bool formed = false;
+      TrilinearPoly XP{}, VP{};
+      HexInverse inv{};
+      for (long gk = k0; gk <= k1; ++gk) {
+        for (long gj = j0; gj <= j1; ++gj) {
           const long row = ny * (gj - w.lo[1]) + nz * (gk - w.lo[2]) - w.lo[0];
-          for (long gi = r0[0]; gi <= r1[0]; ++gi) {
+          for (long gi = i0; gi <= i1; ++gi) {
             const long n = row + gi;
-            if (!(scratch[n] > 0)) continue;  // not to locate, or found inside already
-            const double xn[3] = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
-                                  g.lower[2] + gk * g.h[2]};
-            double db = 0;  // distance to the element's box
-            for (int d = 0; d < 3; ++d) {
-              const double b = lo[d] - xn[d], t = xn[d] - hi[d];
-              const double m = b > t ? b : t;
-              const double o = m > 0 ? m : 0.0;
-              db += o * o;
-            }
-            if (db > 0 && std::sqrt(db) >= scratch[n]) continue;
-            double xi[3];
-            if (!inverseMap(XP, xn, xi)) continue;  // another element is nearer
-            for (int d = 0; d < 3; ++d) xi[d] = clamp1(xi[d]);
-            if (!loaded) {
+            const double best = scratch[n];  // squared
+            if (!(best > 0)) continue;  // not to locate, or found inside already
+            const V4 xn = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
+                           g.lower[2] + gk * g.h[2], 0.0};
+            // the squared distance to the element's box
+            const V4 o = max4(max4(lo - xn, xn - hi), V4{0, 0, 0, 0});
+            const double db = dot3(o, o);
+            if (db > 0 && db >= best) continue;
+            if (!formed) {
+              XP.set(X);
+              inv.set(XP);
               V4 VV[8];
               for (int c = 0; c < 8; ++c) {
                 const int64_t b = hex8[8 * e + c];
@@ -1265,18 +1344,19 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
                            vb[2] + v_shift * ab[2], 0.0};
               }
               VP.set(VV);
-              loaded = true;
+              formed = true;
             }
+            V4 xi;
+            if (!inv.ok || !inv.solve(XP, xn, xi)) continue;  // another element is nearer
+            const double r = clamp1(xi[0]), s = clamp1(xi[1]), t = clamp1(xi[2]);
             // the element's point and the body's velocity there (the same trilinear map)
-            const V4 xc = XP.at(xi[0], xi[1], xi[2]);
-            const V4 vc = VP.at(xi[0], xi[1], xi[2]);
-            double dd = std::sqrt((xc[0] - xn[0]) * (xc[0] - xn[0]) +
-                                  (xc[1] - xn[1]) * (xc[1] - xn[1]) +
-                                  (xc[2] - xn[2]) * (xc[2] - xn[2]));
-            if (dd <= 1e-12 * hmin) dd = 0;
-            if (dd < scratch[n]) {
+            const V4 dx = XP.at(r, s, t) - xn;
+            double dd = dot3(dx, dx);
+            if (dd <= snap2) dd = 0;
+            if (dd < best) {
               scratch[n] = dd;
               if (dd == 0) --pending;
+              const V4 vc = VP.at(r, s, t);
               for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
             }
           }
@@ -1289,13 +1369,13 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   }
   // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
   forNodes([&](long n) {
-    const double dist = scratch[n];
-    if (dist < 0) return;
-    if (!std::isfinite(dist)) {  // in no element's reach
+    const double dist2 = scratch[n];
+    if (dist2 < 0) return;
+    if (!std::isfinite(dist2)) {  // in no element's reach
       for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
       return;
     }
-    weight[n] = 1.0 - smoothstep01(dist / delta);
+    weight[n] = 1.0 - smoothstep01(std::sqrt(dist2) / delta);
   });
 }
 
