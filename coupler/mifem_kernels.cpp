@@ -1126,8 +1126,6 @@ inline bool inverseMap(const TrilinearPoly& X, const double* x, double* xi) noex
   return false;
 }
 
-inline double clamp1(double v) { return v < -1.0 ? -1.0 : (v > 1.0 ? 1.0 : v); }
-
 inline V4 min4(V4 a, V4 b) { return a < b ? a : b; }
 inline V4 max4(V4 a, V4 b) { return a > b ? a : b; }
 /// std::ceil / std::floor per lane (one vroundpd with AVX)
@@ -1145,7 +1143,14 @@ inline V4 floor4(V4 v) {
   return V4{std::floor(v[0]), std::floor(v[1]), std::floor(v[2]), std::floor(v[3])};
 #endif
 }
-inline bool anyLane3(V4i m) { return (m[0] | m[1] | m[2]) != 0; }
+/// whether any of lanes 0-2 of a comparison's mask is set (one vmovmskpd with AVX)
+inline bool anyLane3(V4i m) {
+#if defined(__AVX__)
+  return (__builtin_ia32_movmskpd256(__builtin_bit_cast(V4, m)) & 7) != 0;
+#else
+  return (m[0] | m[1] | m[2]) != 0;
+#endif
+}
 inline double sumAbs3(V4 d) { return std::fabs(d[0]) + std::fabs(d[1]) + std::fabs(d[2]); }
 
 /// The inverse of a trilinear hex's map by the chord method: its Jacobian at the centre J0
@@ -1202,6 +1207,26 @@ struct HexInverse {
     return true;
   }
 };
+
+/// An element's position and velocity polynomials and its inverse map (formed only for an
+/// element with a node to locate)
+struct ElementMaps {
+  TrilinearPoly XP, VP;
+  HexInverse inv;
+  void form(const int64_t* he, const double* x, const double* v,
+                              const double* a, double v_shift) noexcept {
+    V4 X[8], VV[8];
+    for (int c = 0; c < 8; ++c) {
+      const int64_t b = he[c];
+      const double *xb = x + 3 * b, *vb = v + 3 * b, *ab = a + 3 * b;
+      X[c]  = V4{xb[0], xb[1], xb[2], 0.0};
+      VV[c] = V4{vb[0] + v_shift * ab[0], vb[1] + v_shift * ab[1], vb[2] + v_shift * ab[2], 0.0};
+    }
+    XP.set(X);
+    inv.set(XP);
+    VP.set(VV);
+  }
+};
 }  // namespace
 
 void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
@@ -1242,6 +1267,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
     weight[n]  = 0.0;
     target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
   });
+  const long corner[8] = {0, 1, ny, ny + 1, nz, nz + 1, nz + ny, nz + ny + 1};
   long clo[3], chi[3];  // the cells with a node of this call
   for (int d = 0; d < 3; ++d) clo[d] = std::max(0L, nlo[d] - 1), chi[d] = std::min(w.nc[d], nhi[d]);
   for (long k = clo[2]; k < chi[2]; ++k) {
@@ -1249,6 +1275,11 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       const double* fr = w.fraction + sy * j + sz * k;
       for (long i = clo[0]; i < chi[0]; ++i) {
         if (!(fr[i] > 0)) continue;
+        const long ia = axis == 0 ? i : (axis == 1 ? j : k), base = i + ny * j + nz * k;
+        if (ia >= nlo[axis] && ia + 1 < nhi[axis]) {  // both node layers in this call's range
+          for (int c = 0; c < 8; ++c) scratch[base + corner[c]] = INFINITY;
+          continue;
+        }
         for (int c = 0; c < 8; ++c) {
           const long ni[3] = {i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)};
           if (ni[axis] < nlo[axis] || ni[axis] >= nhi[axis]) continue;
@@ -1273,6 +1304,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   double* plane[3] = {nullptr, nullptr, nullptr};
   const V4 glower = {g.lower[0], g.lower[1], g.lower[2], 0.0};
   const V4 gh     = {g.h[0], g.h[1], g.h[2], 1.0};
+  const V4 one    = {1, 1, 1, 1};
   // the node range of this call (global indices; lane 3 a range [0, 0] that is never empty)
   const V4 nmin = {double(w.lo[0] + nlo[0]), double(w.lo[1] + nlo[1]), double(w.lo[2] + nlo[2]),
                    0.0};
@@ -1297,10 +1329,17 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
     }
     for (size_t e = 0; e < n_elem; ++e) {
       if (alive && !alive[e]) continue;
-      V4 X[8];
-      for (int c = 0; c < 8; ++c) X[c] = load3(x + 3 * hex8[8 * e + c]);
-      V4 lo = X[0], hi = X[0];
-      for (int c = 1; c < 8; ++c) lo = min4(X[c], lo), hi = max4(X[c], hi);
+      const int64_t* he = hex8 + 8 * e;
+      // the element's box: x y in a pair of lanes, z alone (loads folded into min / max)
+      V2 lo2 = load2(x + 3 * he[0]), hi2 = lo2;
+      double loz = x[3 * he[0] + 2], hiz = loz;
+      for (int c = 1; c < 8; ++c) {
+        const double* p = x + 3 * he[c];
+        const V2 q = load2(p);
+        lo2 = q < lo2 ? q : lo2, hi2 = q > hi2 ? q : hi2;
+        loz = p[2] < loz ? p[2] : loz, hiz = p[2] > hiz ? p[2] : hiz;
+      }
+      const V4 lo = {lo2[0], lo2[1], loz, 0.0}, hi = {hi2[0], hi2[1], hiz, 0.0};
       // the nodes in the (grown) box, clipped to this call's: the same integer ranges as
       // ceil((lo - grow - lower) / h - 1e-9) .. floor((hi + grow - lower) / h + 1e-9) per
       // direction (the same operations, in vector lanes)
@@ -1317,8 +1356,9 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       }
       // the element's polynomials and inverse, formed for the first node to locate in it
       bool formed = false;
-      TrilinearPoly XP{}, VP{};
-      HexInverse inv{};
+      ElementMaps el;
+      const TrilinearPoly &XP = el.XP, &VP = el.VP;
+      const HexInverse& inv = el.inv;
       for (long gk = k0; gk <= k1; ++gk) {
         for (long gj = j0; gj <= j1; ++gj) {
           const long row = ny * (gj - w.lo[1]) + nz * (gk - w.lo[2]) - w.lo[0];
@@ -1333,22 +1373,18 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             const double db = dot3(o, o);
             if (db > 0 && db >= best) continue;
             if (!formed) {
-              XP.set(X);
-              inv.set(XP);
-              V4 VV[8];
-              for (int c = 0; c < 8; ++c) {
-                const int64_t b = hex8[8 * e + c];
-                const double* vb = v + 3 * b;
-                const double* ab = a + 3 * b;
-                VV[c] = V4{vb[0] + v_shift * ab[0], vb[1] + v_shift * ab[1],
-                           vb[2] + v_shift * ab[2], 0.0};
-              }
-              VP.set(VV);
+              // the corners again by a pointer the compiler cannot see to be `he` (an empty
+              // asm): it keeps none of the box loop's corner addresses live (spilled) for this
+              const int64_t* hc = he;
+              __asm__("" : "+r"(hc));
+              el.form(hc, x, v, a, v_shift);
               formed = true;
             }
             V4 xi;
             if (!inv.ok || !inv.solve(XP, xn, xi)) continue;  // another element is nearer
-            const double r = clamp1(xi[0]), s = clamp1(xi[1]), t = clamp1(xi[2]);
+            // clamped into the element, [-1, 1] per lane
+            xi = xi > one ? one : xi, xi = xi < -one ? -one : xi;
+            const double r = xi[0], s = xi[1], t = xi[2];
             // the element's point and the body's velocity there (the same trilinear map)
             const V4 dx = XP.at(r, s, t) - xn;
             double dd = dot3(dx, dx);
