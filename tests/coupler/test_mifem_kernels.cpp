@@ -931,6 +931,131 @@ TEST(MifemKernels, InterfaceVelocityOfAWarpedBodyIsItsAffineVelocityFieldAtTheNo
   }
 }
 
+TEST(MifemKernels, InterfaceVelocityOfAStronglyDistortedBodyIsItsNearestClampedPoint) {
+  // a body of twisted (0.5 rad per element layer) and bent elements, far from parallelepipeds
+  // (the chord iteration converges slowly or not at all in places: Newton takes over), with the
+  // velocity field v = x, so that every target is the element point the kernel chose: for every
+  // node with some body in its cells it must be the point of an independent reference (Newton
+  // with a finite-difference Jacobian of the 8 shape functions, natural coordinates clamped,
+  // nearest over all elements), its weight the ramp of that distance
+  const GridGeom g = grid();
+  const double lo[3] = {-0.31, -0.29, -0.2}, hi[3] = {0.29, 0.31, 0.2};
+  BoxMesh m(lo, hi, 3, 3, 2);
+  for (size_t i = 0; i < m.nodes(); ++i) {
+    double* p = &m.x[3 * i];
+    const double th = 2.5 * p[2], c = std::cos(th), s = std::sin(th);
+    const double x0 = p[0], y0 = p[1];
+    p[0] = c * x0 - s * y0, p[1] = s * x0 + c * y0;
+    p[2] += 0.9 * (x0 * x0 + y0 * y0) - 0.05;  // bent: curved faces
+  }
+  auto shape = [&](size_t e, const double* xi, double* X) {
+    static const double sg[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
+                                    {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
+    X[0] = X[1] = X[2] = 0;
+    for (int a = 0; a < 8; ++a) {
+      const double N = 0.125 * (1 + sg[a][0] * xi[0]) * (1 + sg[a][1] * xi[1]) *
+                       (1 + sg[a][2] * xi[2]);
+      for (int d = 0; d < 3; ++d) X[d] += N * m.x[3 * m.hex[8 * e + a] + d];
+    }
+  };
+  // the reference inverse: Newton with a central-difference Jacobian, Cramer's rule
+  auto invert = [&](size_t e, const double* x, double* xi, double* detc) {
+    xi[0] = xi[1] = xi[2] = 0;
+    for (int it = 0; it < 60; ++it) {
+      double f[3], J[3][3];
+      shape(e, xi, f);
+      for (int d = 0; d < 3; ++d) f[d] -= x[d];
+      for (int q = 0; q < 3; ++q) {
+        double xp[3] = {xi[0], xi[1], xi[2]}, xm[3] = {xi[0], xi[1], xi[2]}, fp[3], fm[3];
+        xp[q] += 1e-6, xm[q] -= 1e-6;
+        shape(e, xp, fp), shape(e, xm, fm);
+        for (int d = 0; d < 3; ++d) J[d][q] = (fp[d] - fm[d]) / 2e-6;
+      }
+      const double det = J[0][0] * (J[1][1] * J[2][2] - J[1][2] * J[2][1]) -
+                         J[0][1] * (J[1][0] * J[2][2] - J[1][2] * J[2][0]) +
+                         J[0][2] * (J[1][0] * J[2][1] - J[1][1] * J[2][0]);
+      if (it == 0 && detc) *detc = det;
+      double step = 0;
+      for (int q = 0; q < 3; ++q) {
+        double M[3][3];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) M[r][c] = c == q ? -f[r] : J[r][c];
+        const double dq = (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) -
+                           M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+                           M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0])) / det;
+        xi[q] += dq, step += std::abs(dq);
+      }
+      if (std::abs(xi[0]) > 4 || std::abs(xi[1]) > 4 || std::abs(xi[2]) > 4) return false;
+      if (step < 1e-14) return true;
+    }
+    return false;
+  };
+  // well posed: every element's Jacobian positive at its centre and corners
+  for (size_t e = 0; e < m.elems(); ++e) {
+    for (int c = 0; c < 9; ++c) {
+      const double xi0[3] = {c == 8 ? 0.0 : (c & 1 ? 1.0 : -1.0),
+                             c == 8 ? 0.0 : (c & 2 ? 1.0 : -1.0),
+                             c == 8 ? 0.0 : (c & 4 ? 1.0 : -1.0)};
+      double X[3], xi[3], det = 0;
+      shape(e, xi0, X);
+      ASSERT_TRUE(invert(e, X, xi, &det));
+      ASSERT_GT(det, 0.0) << "element " << e;
+    }
+  }
+  Win win(g);
+  const std::vector<double> a(3 * m.nodes(), 0.0);
+  std::vector<double> v = m.x;  // v = x
+  depositStressFree(g, win, m, v, a);
+  const long nn = win.w.nodes();
+  std::vector<double> wgt(nn, -1), tgt(3 * nn, 0), scratch(nn);
+  interfaceVelocity(g, win.w, m.elems(), m.hex.data(), nullptr, m.x.data(), v.data(), a.data(),
+                    0.0, wgt.data(), tgt.data(), scratch.data());
+  std::vector<uint8_t> pending(nn, 0);
+  for (long c = 0; c < win.w.cells(); ++c) {
+    if (!(win.frac[c] > 0)) continue;
+    const long i = c % win.w.nc[0], j = (c / win.w.nc[0]) % win.w.nc[1];
+    const long k = c / (win.w.nc[0] * win.w.nc[1]);
+    for (int q = 0; q < 8; ++q) pending[win.w.node(i + (q & 1), j + (q >> 1 & 1), k + (q >> 2))] = 1;
+  }
+  const double delta = 0.05;
+  long n_in = 0, n_ramp = 0, n_far = 0;
+  double worst_point = 0, worst_weight = 0;
+  for (long n = 0; n < nn; ++n) {
+    if (!pending[n]) {
+      EXPECT_EQ(wgt[n], 0.0);
+      continue;
+    }
+    double xn[3], best = INFINITY, pbest[3] = {0, 0, 0};
+    win.nodePos(g, n, xn);
+    for (size_t e = 0; e < m.elems(); ++e) {
+      double xi[3], p[3];
+      if (!invert(e, xn, xi, nullptr)) continue;
+      for (double& r : xi) r = std::clamp(r, -1.0, 1.0);
+      shape(e, xi, p);
+      const double d = std::sqrt((p[0] - xn[0]) * (p[0] - xn[0]) +
+                                 (p[1] - xn[1]) * (p[1] - xn[1]) +
+                                 (p[2] - xn[2]) * (p[2] - xn[2]));
+      if (d < best) best = d, std::copy(p, p + 3, pbest);
+    }
+    if (best >= delta) {
+      ++n_far;
+      EXPECT_EQ(wgt[n], 0.0) << "node " << n;
+      continue;
+    }
+    const double s = best / delta, w_ref = best < 1e-12 ? 1.0 : 1 - s * s * (3 - 2 * s);
+    (w_ref == 1.0 ? n_in : n_ramp) += 1;
+    worst_weight = std::max(worst_weight, std::abs(wgt[n] - w_ref));
+    for (int d = 0; d < 3; ++d) worst_point = std::max(worst_point, std::abs(tgt[3 * n + d] - pbest[d]));
+  }
+  std::printf("distorted body: %ld nodes inside, %ld in the ramp, %ld beyond it: chosen point "
+              "within %.2e m of the reference, weight within %.2e\n", n_in, n_ramp, n_far,
+              worst_point, worst_weight);
+  EXPECT_GT(n_in, 50);
+  EXPECT_GT(n_ramp, 50);
+  EXPECT_LT(worst_point, 1e-12);
+  EXPECT_LT(worst_weight, 1e-10);
+}
+
 // --- the threads' parts (coupling.threads, coupler/mifem.cpp) --------------------------------------
 
 TEST(Workers, RunCallsEveryPartOnceAndWaitsForAll) {
