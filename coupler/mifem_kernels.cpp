@@ -1310,6 +1310,17 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
                    0.0};
   const V4 nmax = {double(w.lo[0] + nhi[0] - 1), double(w.lo[1] + nhi[1] - 1),
                    double(w.lo[2] + nhi[2] - 1), 0.0};
+  // whether the node planes [r0, r1] (global) miss every plane with a node to locate in some
+  // direction (second pass, with `planes`)
+  const V4 wlo = {double(w.lo[0]), double(w.lo[1]), double(w.lo[2]), 0.0};
+  auto planesMissed = [&](V4 r0, V4 r1) {
+    if (!plane[0]) return false;
+    const V4 l = r0 - wlo;  // local plane indices (exact integers)
+    const V4 first = {plane[0][static_cast<long>(l[0])], plane[1][static_cast<long>(l[1])],
+                      plane[2][static_cast<long>(l[2])], 0.0};
+    return anyLane3(first > r1 - wlo);
+  };
+  V4 elo = {0, 0, 0, 0}, ehi = {0, 0, 0, 0};  // the largest box extents around corner 0
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
     if (pass == 1 && planes) {
@@ -1330,30 +1341,49 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
     for (size_t e = 0; e < n_elem; ++e) {
       if (alive && !alive[e]) continue;
       const int64_t* he = hex8 + 8 * e;
-      // the element's box: x y in a pair of lanes, z alone (loads folded into min / max)
-      V2 lo2 = load2(x + 3 * he[0]), hi2 = lo2;
-      double loz = x[3 * he[0] + 2], hiz = loz;
-      for (int c = 1; c < 8; ++c) {
-        const double* p = x + 3 * he[c];
-        const V2 q = load2(p);
-        lo2 = q < lo2 ? q : lo2, hi2 = q > hi2 ? q : hi2;
-        loz = p[2] < loz ? p[2] : loz, hiz = p[2] > hiz ? p[2] : hiz;
+      // the element's box and its nodes, [r0, r1] (global indices; false when none or, in the
+      // second pass, none in a plane with a node to locate)
+      V4 lo, hi, r0, r1;
+      auto box = [&]() {
+        // x y in a pair of lanes, z alone (loads folded into min / max)
+        const V2 xy0 = load2(x + 3 * he[0]);
+        const double z0 = x[3 * he[0] + 2];
+        V2 lo2 = xy0, hi2 = xy0;
+        double loz = z0, hiz = z0;
+        for (int c = 1; c < 8; ++c) {
+          const double* p = x + 3 * he[c];
+          const V2 q = load2(p);
+          lo2 = q < lo2 ? q : lo2, hi2 = q > hi2 ? q : hi2;
+          loz = p[2] < loz ? p[2] : loz, hiz = p[2] > hiz ? p[2] : hiz;
+        }
+        lo = V4{lo2[0], lo2[1], loz, 0.0}, hi = V4{hi2[0], hi2[1], hiz, 0.0};
+        if (pass == 0) {  // the extents around corner 0, for the second pass
+          const V4 x0 = {xy0[0], xy0[1], z0, 0.0};
+          elo = max4(elo, x0 - lo), ehi = max4(ehi, hi - x0);
+        }
+        // the nodes in the (grown) box, clipped to this call's: the same integer ranges as
+        // ceil((lo - grow - lower) / h - 1e-9) .. floor((hi + grow - lower) / h + 1e-9) per
+        // direction (the same operations, in vector lanes)
+        r0 = max4(nmin, ceil4((lo - grow - glower) / gh - 1e-9));
+        r1 = min4(nmax, floor4((hi + grow - glower) / gh + 1e-9));
+        return !anyLane3(r1 < r0) && !planesMissed(r0, r1);
+      };
+      // the nodes to visit, [i0, i1] x [j0, j1] x [k0, k1]: in the first pass the box's; in the
+      // second pass first those of a box around corner 0 that holds every element's (the
+      // largest extents of the first pass, with a margin far above round-off), the element's
+      // own box only once such a node is still to be located (most elements have none)
+      bool boxed = pass == 0;
+      if (boxed) {
+        if (!box()) continue;
+      } else {
+        const V4 x0 = load3(x + 3 * he[0]);
+        r0 = max4(nmin, ceil4((x0 - elo - grow - glower) / gh - 1e-6));
+        r1 = min4(nmax, floor4((x0 + ehi + grow - glower) / gh + 1e-6));
+        if (anyLane3(r1 < r0) || planesMissed(r0, r1)) continue;
       }
-      const V4 lo = {lo2[0], lo2[1], loz, 0.0}, hi = {hi2[0], hi2[1], hiz, 0.0};
-      // the nodes in the (grown) box, clipped to this call's: the same integer ranges as
-      // ceil((lo - grow - lower) / h - 1e-9) .. floor((hi + grow - lower) / h + 1e-9) per
-      // direction (the same operations, in vector lanes)
-      const V4 r0 = max4(nmin, ceil4((lo - grow - glower) / gh - 1e-9));
-      const V4 r1 = min4(nmax, floor4((hi + grow - glower) / gh + 1e-9));
-      if (anyLane3(r1 < r0)) continue;
       const long i0 = static_cast<long>(r0[0]), i1 = static_cast<long>(r1[0]);
       const long j0 = static_cast<long>(r0[1]), j1 = static_cast<long>(r1[1]);
       const long k0 = static_cast<long>(r0[2]), k1 = static_cast<long>(r1[2]);
-      if (plane[0] && (plane[0][i0 - w.lo[0]] > i1 - w.lo[0] ||
-                       plane[1][j0 - w.lo[1]] > j1 - w.lo[1] ||
-                       plane[2][k0 - w.lo[2]] > k1 - w.lo[2])) {
-        continue;
-      }
       // the element's polynomials and inverse, formed for the first node to locate in it
       bool formed = false;
       ElementMaps el;
@@ -1366,6 +1396,14 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             const long n = row + gi;
             const double best = scratch[n];  // squared
             if (!(best > 0)) continue;  // not to locate, or found inside already
+            if (!boxed) {
+              if (!box()) goto next_element;
+              boxed = true;
+            }
+            if (pass == 1 && anyLane3((V4{double(gi), double(gj), double(gk), 0.0} < r0) |
+                                      (V4{double(gi), double(gj), double(gk), 0.0} > r1))) {
+              continue;  // in the box around corner 0, not in the element's
+            }
             const V4 xn = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
                            g.lower[2] + gk * g.h[2], 0.0};
             // the squared distance to the element's box
@@ -1398,6 +1436,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
           }
         }
       }
+    next_element:;
     }
   }
   if (plane[0] && planes == weight) {
