@@ -1321,6 +1321,9 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
     return anyLane3(first > r1 - wlo);
   };
   V4 elo = {0, 0, 0, 0}, ehi = {0, 0, 0, 0};  // the largest box extents around corner 0
+  ElementMaps el{};  // the current element's (formed when a node needs it)
+  const TrilinearPoly &XP = el.XP, &VP = el.VP;
+  const HexInverse& inv = el.inv;
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
     if (pass == 1 && planes) {
@@ -1343,7 +1346,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       const int64_t* he = hex8 + 8 * e;
       // the element's box and its nodes, [r0, r1] (global indices; false when none or, in the
       // second pass, none in a plane with a node to locate)
-      V4 lo, hi, r0, r1;
+      V4 lo = {0, 0, 0, 0}, hi = lo, r0 = lo, r1 = lo;
       auto box = [&]() {
         // x y in a pair of lanes, z alone (loads folded into min / max)
         const V2 xy0 = load2(x + 3 * he[0]);
@@ -1386,9 +1389,6 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       const long k0 = static_cast<long>(r0[2]), k1 = static_cast<long>(r1[2]);
       // the element's polynomials and inverse, formed for the first node to locate in it
       bool formed = false;
-      ElementMaps el;
-      const TrilinearPoly &XP = el.XP, &VP = el.VP;
-      const HexInverse& inv = el.inv;
       for (long gk = k0; gk <= k1; ++gk) {
         for (long gj = j0; gj <= j1; ++gj) {
           const long row = ny * (gj - w.lo[1]) + nz * (gk - w.lo[2]) - w.lo[0];
