@@ -1160,13 +1160,16 @@ inline double sumAbs3(V4 d) { return std::fabs(d[0]) + std::fabs(d[1]) + std::fa
 /// which is x_{k+1} = x_k - J0^-1 f(x_k) with f the residual: no division and no cross product
 /// per point and iteration, just the 4 vectors J0^-1 c[4..7] (0 for a parallelepiped, which the
 /// first step solves). It converges linearly, at a rate of the size of those vectors (~1e-7 for
-/// the seed's slab elements: 3 steps, as Newton); a point where it does not contract by half
-/// per step or leaves |xi| < 4 goes to inverseMap() (full Newton from the centre).
+/// the seed's slab elements: as many steps as Newton). An element whose rate bound exceeds 0.05
+/// (Newton is then cheaper) and a point where the iteration does not contract by 4 per step,
+/// needs more than 7 steps or leaves |xi| < 4 go to inverseMap() (full Newton from the centre,
+/// the old result).
 struct HexInverse {
   V4 k0, k1, k2;   ///< J0's adjugate by columns: J0^-1 f = (f0 k0 + f1 k1 + f2 k2) / det J0
   double inv = 0;  ///< -1 / det J0
   V4 g[4];         ///< J0^-1 c[4..7]
   bool ok = false; ///< det J0 != 0 (inverseMap() fails at its first step otherwise)
+  bool chord = false;  ///< nearly affine: the chord iteration, else inverseMap() directly
   void set(const TrilinearPoly& X) {
     const V4* c = X.c;
     const V4 bc = cross(c[2], c[3]), ca = cross(c[3], c[1]), ab = cross(c[1], c[2]);
@@ -1178,30 +1181,44 @@ struct HexInverse {
     k1 = V4{bc[1], ca[1], ab[1], 0.0};
     k2 = V4{bc[2], ca[2], ab[2], 0.0};
     for (int m = 0; m < 4; ++m) g[m] = adj(c[4 + m]) * (-inv);
+    // the chord's rate on |xi| <= 1 is at most the largest lane of 2 (|g4| + |g5| + |g6|) +
+    // 3 |g7|; above 0.05 Newton takes fewer operations
+    const V4 rate = 2.0 * (abs4(g[0]) + abs4(g[1]) + abs4(g[2])) + 3.0 * abs4(g[3]);
+    chord = X.affine || (rate[0] < 0.05 && rate[1] < 0.05 && rate[2] < 0.05);
   }
   V4 adj(V4 f) const { return f[0] * k0 + f[1] * k1 + f[2] * k2; }
-  /// Natural coordinates of xn (lane 3 0): false where inverseMap() is false.
-  bool solve(const TrilinearPoly& X, V4 xn, V4& xi) const noexcept {
+  /// The chord iteration for xn (lane 3 0): 1 converged, -1 where inverseMap() fails as well
+  /// (its first step, the same, leaves |xi| < 4), 0 not converged.
+  [[gnu::always_inline]] int chordIterate(const TrilinearPoly& X, V4 xn, V4& xi) const noexcept {
     const V4 zero = {0, 0, 0, 0}, four = {4, 4, 4, 4};
     const V4 d = adj(X.c[0] - xn) * inv;
     xi = zero + d;
-    if (anyLane3(!(abs4(xi) < four))) return false;
+    if (anyLane3(!(abs4(xi) < four))) return -1;
     double step = sumAbs3(d);
-    if (X.affine || step < 1e-12) return true;
+    if (X.affine || step < 1e-12) return 1;
     const V4 xl = xi;
-    for (int it = 1; it < 16; ++it) {
+    for (int it = 1; it < 8; ++it) {
       const double r = xi[0], s = xi[1], t = xi[2], rs = r * s;
       const V4 nx = xl - ((rs * g[0] + (s * t) * g[1]) + ((r * t) * g[2] + (rs * t) * g[3]));
       const double next = sumAbs3(nx - xi);
-      if (anyLane3(!(abs4(nx) < four)) || !(next < 0.5 * step)) break;
+      if (anyLane3(!(abs4(nx) < four)) || !(next < 0.25 * step)) return 0;
       xi = nx;
       // converged as inverseMap() (a step below 1e-12) with the error left, about
       // next^2 / (step - next) for a linear rate next / step, below 1e-15 (or the step at
       // round-off): as close to the root as Newton's quadratic last step
-      if (next < 1e-12 && (next < 1e-15 || next * next < 1e-15 * (step - next))) return true;
+      if (next < 1e-12 && (next < 1e-15 || next * next < 1e-15 * (step - next))) return 1;
       step = next;
     }
-    double x3[3] = {xn[0], xn[1], xn[2]}, r3[3];
+    return 0;
+  }
+  /// Natural coordinates of xn (lane 3 0): false where inverseMap() is false.
+  [[gnu::always_inline]] bool solve(const TrilinearPoly& X, V4 xn, V4& xi) const noexcept {
+    if (chord) {
+      const int converged = chordIterate(X, xn, xi);
+      if (converged != 0) return converged > 0;
+    }
+    const double x3[3] = {xn[0], xn[1], xn[2]};
+    double r3[3];
     if (!inverseMap(X, x3, r3)) return false;
     xi = V4{r3[0], r3[1], r3[2], 0.0};
     return true;
