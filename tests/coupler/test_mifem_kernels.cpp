@@ -931,22 +931,24 @@ TEST(MifemKernels, InterfaceVelocityOfAWarpedBodyIsItsAffineVelocityFieldAtTheNo
   }
 }
 
-TEST(MifemKernels, InterfaceVelocityOfAStronglyDistortedBodyIsItsNearestClampedPoint) {
-  // a body of twisted (0.5 rad per element layer) and bent elements, far from parallelepipeds
-  // (the chord iteration converges slowly or not at all in places: Newton takes over), with the
-  // velocity field v = x, so that every target is the element point the kernel chose: for every
-  // node with some body in its cells it must be the point of an independent reference (Newton
-  // with a finite-difference Jacobian of the 8 shape functions, natural coordinates clamped,
-  // nearest over all elements), its weight the ramp of that distance
+TEST(MifemKernels, InterfaceVelocityOfDistortedBodiesIsTheirNearestClampedPoint) {
+  // bodies of twisted and bent elements: slightly (the chord iteration from the centre's
+  // Jacobian converges in a few steps, or hands a node to Newton) and strongly (0.5 rad per
+  // element layer: Newton), with the velocity field v = x, so that every target is the element
+  // point the kernel chose: for every node with some body in its cells it must be the point of
+  // an independent reference (Newton with a finite-difference Jacobian of the 8 shape
+  // functions, natural coordinates clamped, nearest over all elements), its weight the ramp of
+  // that distance
+  for (const double distortion : {0.04, 0.08, 1.0}) {
   const GridGeom g = grid();
   const double lo[3] = {-0.31, -0.29, -0.2}, hi[3] = {0.29, 0.31, 0.2};
   BoxMesh m(lo, hi, 3, 3, 2);
   for (size_t i = 0; i < m.nodes(); ++i) {
     double* p = &m.x[3 * i];
-    const double th = 2.5 * p[2], c = std::cos(th), s = std::sin(th);
+    const double th = 2.5 * distortion * p[2], c = std::cos(th), s = std::sin(th);
     const double x0 = p[0], y0 = p[1];
     p[0] = c * x0 - s * y0, p[1] = s * x0 + c * y0;
-    p[2] += 0.9 * (x0 * x0 + y0 * y0) - 0.05;  // bent: curved faces
+    p[2] += distortion * (0.9 * (x0 * x0 + y0 * y0) - 0.05);  // bent: curved faces
   }
   auto shape = [&](size_t e, const double* xi, double* X) {
     static const double sg[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
@@ -1047,13 +1049,14 @@ TEST(MifemKernels, InterfaceVelocityOfAStronglyDistortedBodyIsItsNearestClampedP
     worst_weight = std::max(worst_weight, std::abs(wgt[n] - w_ref));
     for (int d = 0; d < 3; ++d) worst_point = std::max(worst_point, std::abs(tgt[3 * n + d] - pbest[d]));
   }
-  std::printf("distorted body: %ld nodes inside, %ld in the ramp, %ld beyond it: chosen point "
-              "within %.2e m of the reference, weight within %.2e\n", n_in, n_ramp, n_far,
-              worst_point, worst_weight);
+  std::printf("distorted body (%.2f): %ld nodes inside, %ld in the ramp, %ld beyond it: chosen "
+              "point within %.2e m of the reference, weight within %.2e\n", distortion, n_in,
+              n_ramp, n_far, worst_point, worst_weight);
   EXPECT_GT(n_in, 50);
   EXPECT_GT(n_ramp, 50);
-  EXPECT_LT(worst_point, 1e-12);
+  EXPECT_LT(worst_point, 2e-15);  // the chord's iterate where it hands over to Newton: 5.7e-15
   EXPECT_LT(worst_weight, 1e-10);
+  }
 }
 
 // --- the threads' parts (coupling.threads, coupler/mifem.cpp) --------------------------------------
