@@ -225,8 +225,10 @@ void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx
 /// docs/coupling.md, "Interface velocity"): per window node a weight in [0, 1] and the body's
 /// velocity there (v + v_shift a, the time level of the force), which the background imposes as
 /// v <- v + weight (target - v) after its velocity update. Every node with some body in its
-/// cells (w.fraction > 0) is located in the nearest alive element (Newton inverse map of the
-/// trilinear hex, natural coordinates clamped into it): the target is the body's velocity there
+/// cells (w.fraction > 0) is located in the nearest alive element (inverse of the trilinear
+/// map: the chord method from the centre's Jacobian for a nearly affine element, Newton's
+/// otherwise and where the chord is slow; natural coordinates clamped into the element): the
+/// target is the body's velocity there
 /// by the element's shape functions (exact for an affine field), the weight 1 on and inside the
 /// surface and 1 - smoothstep(d / (h/2)) at a distance d outside it (0 from half a cell out), so
 /// it is continuous in the body's position. `scratch` holds 1 double per window node.
