@@ -228,10 +228,9 @@ void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx
 /// cells (w.fraction > 0) is located in the nearest alive element (inverse of the trilinear
 /// map: the chord method from the centre's Jacobian for a nearly affine element, Newton's
 /// otherwise and where the chord is slow; natural coordinates clamped into the element): the
-/// target is the body's velocity there
-/// by the element's shape functions (exact for an affine field), the weight 1 on and inside the
-/// surface and 1 - smoothstep(d / (h/2)) at a distance d outside it (0 from half a cell out), so
-/// it is continuous in the body's position. `scratch` holds 1 double per window node.
+/// target is the body's velocity there by the element's shape functions (exact for an affine
+/// field), the weight 1 on and inside the surface and 1 - smoothstep(d / (h/2)) at a distance d
+/// outside it (0 from half a cell out), so it is continuous in the body's position. `scratch` holds 1 double per window node.
 void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, const int64_t* hex8,
                        const uint8_t* alive, const double* x, const double* v, const double* a,
                        double v_shift, double* weight, double* target, double* scratch) noexcept;
