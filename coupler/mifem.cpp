@@ -130,9 +130,10 @@ private:
       if (x_.size() != 3 * cap) {
         x_.resize(3 * cap), w_.resize(cap), v_.resize(3 * cap), a_.resize(3 * cap);
         rho_.resize(cap), sig_.resize(6 * cap), elem_.resize(cap), ext_.resize(3 * cap);
+        box_.resize(cap);
       }
       KernelCounts c;
-      n_ = sample(body, c);
+      n_ = sample(bg.geom, body, c);
       sample_counts_ = c;
       double vol = 0;
       for (size_t q = 0; q < n_; ++q) vol += w_[q];
@@ -169,15 +170,19 @@ private:
     stats.counts.outside_window += deposit_counts_.outside_window;
   }
 
-  /// Sample the body, the elements in nt equal parts (sampleBodyRange()).
-  size_t sample(const Body& body, KernelCounts& c) {
+  /// Sample the body, the elements in nt equal parts (sampleBodyRange()), and place the
+  /// samples' boxes on the grid (sampleBoxes(), for the cell deposit: once, not per slab).
+  size_t sample(const GridGeom& geom, const Body& body, KernelCounts& c) {
     const int nt = workers_.size();
     const size_t ne = body.elems();
     if (nt == 1) {
-      return sampleBody(ne, body.hex8.data(), body.alive.data(), body.x.data(), body.v.data(),
-                        body.a.data(), body.stress.data(), body.density.data(), k_, 0.0,
-                        x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(), sig_.data(),
-                        elem_.data(), c, ext_.data());
+      const size_t n = sampleBody(ne, body.hex8.data(), body.alive.data(), body.x.data(),
+                                  body.v.data(), body.a.data(), body.stress.data(),
+                                  body.density.data(), k_, 0.0, x_.data(), w_.data(), v_.data(),
+                                  a_.data(), rho_.data(), sig_.data(), elem_.data(), c,
+                                  ext_.data());
+      if (cells_) sampleBoxes(geom, 0, n, x_.data(), ext_.data(), box_.data());
+      return n;
     }
     const size_t k3 = static_cast<size_t>(k_ * k_ * k_);
     size_t e_lo[kMaxThreads + 1], q_lo[kMaxThreads];
@@ -197,6 +202,9 @@ private:
                                    body.a.data(), body.stress.data(), body.density.data(), k_,
                                    0.0, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
                                    sig_.data(), elem_.data(), counts[t], ext_.data());
+      if (cells_) {
+        sampleBoxes(geom, q_lo[t], q_lo[t] + written[t], x_.data(), ext_.data(), box_.data());
+      }
     });
     size_t n = 0;
     for (int t = 0; t < nt; ++t) n += written[t], merge(c, counts[t]);
@@ -204,22 +212,20 @@ private:
   }
 
   /// depositBody() on nt slabs of the window along its longest direction, cut so that each
-  /// holds about as many sample centres (every slab visits every sample: the same sums).
+  /// holds about as many sample centres (every slab visits every sample: the same sums; only
+  /// those whose box reaches the slab past their box's first test).
   void depositCells(Background& bg, WindowView& w, KernelCounts& c) {
     const int nt = workers_.size();
     int axis = 0;
     for (int d = 1; d < 3; ++d) axis = w.nc[d] > w.nc[axis] ? d : axis;
     if (nt == 1 || w.nc[axis] < 2 * nt) {
-      depositBody(bg.geom, w, n_, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
-                  sig_.data(), ext_.data(), c);
+      depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
+                       rho_.data(), sig_.data(), nullptr, c);
     } else {
       // sample centres per cell along the axis, then cuts at equal shares
       hist_.assign(w.nc[axis], 0);
-      const double lower = bg.geom.lower[axis], h = bg.geom.h[axis];
-      const double top = static_cast<double>(w.nc[axis] - 1);
       for (size_t q = 0; q < n_; ++q) {
-        const double s = std::floor((x_[3 * q + axis] - lower) / h) - static_cast<double>(w.lo[axis]);
-        ++hist_[static_cast<long>(std::clamp(s, 0.0, top))];
+        ++hist_[std::clamp<long>(box_[q].centre[axis] - w.lo[axis], 0, w.nc[axis] - 1)];
       }
       DepositSlab slab[kMaxThreads];
       long cut = 0, acc = 0;
@@ -237,8 +243,8 @@ private:
       }
       KernelCounts counts[kMaxThreads];
       workers_.run([&](int t) {
-        depositBodySlab(bg.geom, w, n_, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
-                        sig_.data(), ext_.data(), &slab[t], counts[t]);
+        depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
+                         rho_.data(), sig_.data(), &slab[t], counts[t]);
       });
       // the first offending sample is the least of the slabs' (each counts its own)
       for (int t = 0; t < nt; ++t) {
@@ -309,6 +315,7 @@ private:
   double volume_ = 0, art_volume_ = 0;
   KernelCounts sample_counts_, deposit_counts_;
   std::vector<double> x_, w_, v_, a_, rho_, sig_, ext_, vs_;
+  std::vector<SampleBox> box_;  ///< the samples' boxes on the grid (quadrature: cell)
   std::vector<int64_t> elem_;
 };
 

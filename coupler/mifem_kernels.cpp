@@ -5,6 +5,10 @@
 #include <cstdlib>
 #include <cstring>
 
+#ifdef __AVX__
+#include <immintrin.h>
+#endif
+
 #include "core/artificial_stress.hpp"
 
 namespace celeris::coupler {
@@ -249,35 +253,59 @@ size_t sampleBodyRange(size_t e_begin, size_t e_end, size_t q_begin, const int64
 namespace {
 constexpr long kMaxSpan = 64;  // cells per direction one sample box may span
 
-/// The cells a sample's box (centre x, extent e) overlaps along direction d: writes the
-/// fraction of the box in each cell first, first + 1, ... into f and returns their number (what
-/// lies beyond the grid's faces is folded onto the boundary cell). `lost` is set when the box
-/// spans more than kMaxSpan cells (the rest is dropped and counted by the caller).
-inline long overlap1(const GridGeom& g, int d, double x, double e, long& first, double* f,
-                     bool& lost) {
-  const double h = g.h[d];
-  if (!(e > 0)) e = 1e-12 * h;
-  const double a = (x - 0.5 * e - g.lower[d]) / h, b = (x + 0.5 * e - g.lower[d]) / h;
-  const long n = g.n[d];
-  long i0 = static_cast<long>(std::floor(a)), i1 = static_cast<long>(std::floor(b));
-  if (i0 < 0) i0 = 0;
-  if (i1 > n - 1) i1 = n - 1;
-  first = i0;
-  long count = i1 >= i0 ? i1 - i0 + 1 : 0;
-  if (count > kMaxSpan) count = kMaxSpan, lost = true;
-  const double inv_len = 1.0 / (b - a);
-  // the part of [a, b] in [gi, gi + 1], widened to the outside at the grid's faces: [a, i0 + 1]
-  // in the first cell (i0 = floor(a) or the clamped 0 > a), [i1, b] in the last (i1 = floor(b)
-  // or the clamped n - 1 < b), the whole cell (length exactly 1) in between
-  if (count == 1) {
-    f[0] = b > a ? (b - a) * inv_len : 0.0;
-  } else if (count > 1) {
-    f[0] = (static_cast<double>(i0 + 1) - a) * inv_len;
-    for (long i = 1; i + 1 < count; ++i) f[i] = inv_len;
-    const double cl = static_cast<double>(i0 + count - 1);
-    f[count - 1] = b > cl ? (b - cl) * inv_len : 0.0;
+/// Per direction the cells a sample's box overlaps (SampleBox), read into f[0..count-1].
+inline void spanFractions(const SampleBox& b, int d, double* f) {
+  const long n = b.count[d];
+  if (n <= 0) return;
+  f[0] = b.f[d][0];
+  for (long i = 1; i + 1 < n; ++i) f[i] = b.f[d][1];
+  if (n > 1) f[n - 1] = b.f[d][2];
+}
+
+/// The box of sample x (extent ext) on the grid. Per direction the cells [a, b] overlaps, in
+/// cell units (what lies beyond the grid's faces folded onto the boundary cell): the part of
+/// [a, b] in [i0, i0 + 1] in the first cell (i0 = floor(a), or the clamped 0 > a), [i1, b] in
+/// the last (i1 = floor(b), or the clamped n - 1 < b), the whole cell (length exactly 1) in
+/// between, each over b - a. Only the last cell can have a zero overlap (b on its lower face):
+/// it is left out. A box of more than kMaxSpan cells keeps the first kMaxSpan and is marked lost.
+inline void makeBox(const GridGeom& g, const double* inv_h, const double* x, const double* ext,
+                    SampleBox& box) {
+  box.outside_grid = insideGrid(g, x) ? 0 : 1;
+  bool lost = false;
+  for (int d = 0; d < 3; ++d) {
+    const double h = g.h[d];
+    double e = ext[d];
+    if (!(e > 0)) e = 1e-12 * h;
+    const double a = (x[d] - 0.5 * e - g.lower[d]) / h, b = (x[d] + 0.5 * e - g.lower[d]) / h;
+    const long n = g.n[d];
+    long i0 = static_cast<long>(std::floor(a)), i1 = static_cast<long>(std::floor(b));
+    if (i0 < 0) i0 = 0;
+    if (i1 > n - 1) i1 = n - 1;
+    long count = i1 >= i0 ? i1 - i0 + 1 : 0;
+    if (count > kMaxSpan) count = kMaxSpan, lost = true;
+    const double inv_len = 1.0 / (b - a);
+    double f0 = 0, fm = 0, fl = 0;
+    if (count == 1) {
+      f0 = b > a ? (b - a) * inv_len : 0.0;
+      if (f0 == 0) count = 0;
+    } else if (count > 1) {
+      f0 = (static_cast<double>(i0 + 1) - a) * inv_len;
+      const double cl = static_cast<double>(i0 + count - 1);
+      fl = b > cl ? (b - cl) * inv_len : 0.0;
+      if (fl == 0) {
+        --count;
+        fl = count > 1 ? inv_len : 0.0;  // the new last is a whole cell (or the first)
+      }
+      fm = count > 2 ? inv_len : 0.0;
+    }
+    box.first[d] = static_cast<int32_t>(i0);
+    box.count[d] = static_cast<int32_t>(count);
+    box.f[d][0] = f0, box.f[d][1] = fm, box.f[d][2] = fl;
+    // the centre's cell (which slab counts the sample), as depositBodySlab() always located it
+    box.centre[d] =
+        box.outside_grid ? 0 : static_cast<int32_t>(std::floor((x[d] - g.lower[d]) * inv_h[d]));
   }
-  return count;
+  box.lost = lost ? 1 : 0;
 }
 
 /// Deposit a sample over the cells its box overlaps: add(local cell, fraction) for every cell
@@ -286,14 +314,14 @@ inline long overlap1(const GridGeom& g, int d, double x, double e, long& first, 
 /// the slab get add() calls (whether the sample lost a part is still judged over all its cells);
 /// each cell gets the same fraction, computed the same way, as without it.
 template <typename Add>
-[[gnu::always_inline]] inline bool depositSample(const GridGeom& g, const WindowView& w,
-                                                 const double* x, const double* ext,
+[[gnu::always_inline]] inline bool depositSample(const WindowView& w, const SampleBox& box,
                                                  const DepositSlab* slab, Add&& add) {
-  double f[3][kMaxSpan];
-  long first[3], count[3];
-  bool lost = false;
-  for (int d = 0; d < 3; ++d) count[d] = overlap1(g, d, x[d], ext[d], first[d], f[d], lost);
+  const long first[3] = {box.first[0], box.first[1], box.first[2]};
+  const long count[3] = {box.count[0], box.count[1], box.count[2]};
+  bool lost = box.lost != 0;
   if (count[0] == 0 || count[1] == 0 || count[2] == 0) return !lost;
+  double f[3][kMaxSpan];
+  for (int d = 0; d < 3; ++d) spanFractions(box, d, f[d]);
   // the part of the box's cells this call adds to: [b, e) per direction (local to the box)
   long b[3] = {0, 0, 0}, e[3] = {count[0], count[1], count[2]};
   if (slab) {
@@ -321,37 +349,19 @@ template <typename Add>
         }
     return !lost;
   }
+  // every fraction is positive here (the zero ones are left out of the box), so every cell gets
+  // its add() (a product that underflowed to 0 adds +-0: no change)
   const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
   const long c0 = (first[0] - w.lo[0]) + sy * (first[1] - w.lo[1]) + sz * (first[2] - w.lo[2]);
   for (long k = b[2]; k < e[2]; ++k) {
     const double fk = f[2][k];
-    if (fk == 0) continue;
     for (long j = b[1]; j < e[1]; ++j) {
       const double fj = fk * f[1][j];
-      if (fj == 0) continue;
       const long row = c0 + sy * j + sz * k;
-      for (long i = b[0]; i < e[0]; ++i) {
-        const double fr = fj * f[0][i];
-        if (fr != 0) add(row + i, fr);
-      }
+      for (long i = b[0]; i < e[0]; ++i) add(row + i, fj * f[0][i]);
     }
   }
   return !lost;
-}
-
-/// Could the box of a sample (centre x, extent e along the slab's axis) reach the slab? The
-/// cell range of overlap1() before its kMaxSpan cut, so never false for a box that does.
-inline bool mayReach(const GridGeom& g, const DepositSlab& slab, const double* x,
-                     const double* ext) {
-  const int d = slab.axis;
-  const double h = g.h[d];
-  double e = ext[d];
-  if (!(e > 0)) e = 1e-12 * h;
-  const double a = (x[d] - 0.5 * e - g.lower[d]) / h, b = (x[d] + 0.5 * e - g.lower[d]) / h;
-  long i0 = static_cast<long>(std::floor(a)), i1 = static_cast<long>(std::floor(b));
-  if (i0 < 0) i0 = 0;
-  if (i1 > g.n[d] - 1) i1 = g.n[d] - 1;
-  return i1 >= slab.lo && i0 < slab.hi;
 }
 
 /// f(local cell) for every cell of the window in the slab (all of them without one).
@@ -396,8 +406,10 @@ void indicator(const GridGeom& g, WindowView& w, size_t ns, const double* sx, co
       }
     } else {
       const double wq = sw[q];
-      ok = depositSample(g, w, sx + 3 * q, sext + 3 * q, nullptr,
-                         [&](long c, double f) { w.art_volume[c] += f * wq; });
+      const double inv_h[3] = {1.0 / g.h[0], 1.0 / g.h[1], 1.0 / g.h[2]};
+      SampleBox box;
+      makeBox(g, inv_h, sx + 3 * q, sext + 3 * q, box);
+      ok = depositSample(w, box, nullptr, [&](long c, double f) { w.art_volume[c] += f * wq; });
     }
     if (!ok) {
       ++counts.outside_window;
@@ -417,10 +429,13 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
   depositBodySlab(g, w, ns, sx, sw, sv, sa, srho, ssig, sext, nullptr, counts);
 }
 
-void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
-                     const double* sw, const double* sv, const double* sa, const double* srho,
-                     const double* ssig, const double* sext, const DepositSlab* slab,
-                     KernelCounts& counts) noexcept {
+namespace {
+/// depositBodySlab() with the sample boxes from box_of(q, scratch) (a SampleBox&).
+template <typename BoxOf>
+inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const double* __restrict sw,
+                        const double* __restrict sv, const double* __restrict sa,
+                        const double* __restrict srho, const double* __restrict ssig,
+                        const DepositSlab* slab, KernelCounts& counts, BoxOf&& box_of) {
   forSlabCells(w, slab, [&](long c) {
     w.real_state[c] = 0;
     for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
@@ -429,12 +444,12 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
   // slab those outside the grid)
   const bool first_slab = !slab || slab->lo <= w.lo[slab->axis];
   const int ax = slab ? slab->axis : 0;
-  const double inv_h = 1.0 / g.h[ax];
-  const double win_lo = static_cast<double>(w.lo[ax]), win_top = static_cast<double>(w.hi[ax] - 1);
-  const double own_lo = slab ? static_cast<double>(slab->lo) : 0.0;
-  const double own_hi = slab ? static_cast<double>(slab->hi) : 0.0;
+  const long own_lo = slab ? slab->lo : 0, own_hi = slab ? slab->hi : 0;
+  double* __restrict dep = w.deposit;
+  SampleBox scratch;
   for (size_t q = 0; q < ns; ++q) {
-    if (!insideGrid(g, sx + 3 * q)) {
+    const SampleBox& box = box_of(q, scratch);
+    if (box.outside_grid) {
       if (!first_slab) continue;
       ++counts.outside_grid;
       if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
@@ -442,9 +457,10 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
     }
     bool counted = true;
     if (slab) {
-      const double ci = std::clamp(std::floor((sx[3 * q + ax] - g.lower[ax]) * inv_h), win_lo, win_top);
+      const long ci = clampl(box.centre[ax], w.lo[ax], w.hi[ax] - 1);
       counted = ci >= own_lo && ci < own_hi;
-      if (!counted && !mayReach(g, *slab, sx + 3 * q, sext + 3 * q)) continue;
+      // a sample not counted here and with no cell in the slab has nothing to do here
+      if (!counted && (box.first[ax] >= own_hi || box.first[ax] + box.count[ax] <= own_lo)) continue;
     }
     // the sample's contributions in the lanes of DepositLane, formed once: mass, momentum,
     // inertial force (rho a), stress integral and volume; each overlapped cell gets f times them
@@ -457,12 +473,11 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
                          {mq * a[0], mq * a[1], mq * a[2], wq * sg[0]},
                          {wq * sg[1], wq * sg[2], wq * sg[3], wq * sg[4]},
                          {wq * sg[5], wq, 0.0, 0.0}};
-    double* dep = w.deposit;
     auto add = [&](long c, double f) __attribute__((always_inline)) {
       double* d = dep + kDepLanes * c;
       for (int i = 0; i < 4; ++i) store4(d + 4 * i, load4(d + 4 * i) + f * lanes[i]);
     };
-    const bool ok = depositSample(g, w, sx + 3 * q, sext + 3 * q, slab, add);
+    const bool ok = depositSample(w, box, slab, add);
     if (!ok && counted) {
       ++counts.outside_window;
       if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
@@ -474,6 +489,32 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
     const double f  = w.art_volume[c] / cell_volume;
     w.fraction[c]   = f > 1 ? 1 : f;
   });
+}
+}  // namespace
+
+void sampleBoxes(const GridGeom& g, size_t q_begin, size_t q_end, const double* sx,
+                 const double* sext, SampleBox* box) noexcept {
+  const double inv_h[3] = {1.0 / g.h[0], 1.0 / g.h[1], 1.0 / g.h[2]};
+  for (size_t q = q_begin; q < q_end; ++q) makeBox(g, inv_h, sx + 3 * q, sext + 3 * q, box[q]);
+}
+
+void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
+                     const double* sw, const double* sv, const double* sa, const double* srho,
+                     const double* ssig, const double* sext, const DepositSlab* slab,
+                     KernelCounts& counts) noexcept {
+  const double inv_h[3] = {1.0 / g.h[0], 1.0 / g.h[1], 1.0 / g.h[2]};
+  depositSlab(g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
+              [&](size_t q, SampleBox& b) -> const SampleBox& {
+                makeBox(g, inv_h, sx + 3 * q, sext + 3 * q, b);
+                return b;
+              });
+}
+
+void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+                      const double* sw, const double* sv, const double* sa, const double* srho,
+                      const double* ssig, const DepositSlab* slab, KernelCounts& counts) noexcept {
+  depositSlab(g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
+              [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; });
 }
 
 namespace {
@@ -501,57 +542,94 @@ void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_sh
 }
 
 namespace {
+#ifdef __AVX__
+/// x y z of a node (3 doubles at p) in lanes 0-2, lane 3 zero; the fourth double is not read.
+inline V4 loadXyz(const double* p) {
+  return __builtin_bit_cast(V4, _mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1)));
+}
+#else
+inline V4 loadXyz(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
+#endif
+/// p[0..2] += v[0..2] (x y as one 2-vector, z alone).
+inline void addXyz(double* p, V4 v) {
+  const V2 xy = {v[0], v[1]};
+  const V2 s  = load2(p) + xy;
+  std::memcpy(p, &s, sizeof s);
+  p[2] += v[2];
+}
+
 /// couplingForceCells() on the cells of layer k; with Buffered, their contributions to the
-/// layer's bottom nodes go to `bottom` instead (couplingForceCellsLayers()).
-template <bool Buffered>
+/// layer's bottom nodes go to `bottom` instead (couplingForceCellsLayers()); with Weighted, each
+/// node's share of the inertial term times inertia_weight[node].
+template <bool Buffered, bool Weighted>
 inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, double v_shift,
-                            long k, double* bottom, const double* inertia_weight,
-                            bool background_stress) {
+                            long k, double* __restrict bottom,
+                            const double* __restrict inertia_weight, bool background_stress) {
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
   const double cell_volume = g.h[0] * g.h[1] * g.h[2];
   // one-point rule at the centre of a box cell: N_i = 1/8, grad N_i = (+-1/(4 hx), ...)
   const double gx = 0.25 / g.h[0], gy = 0.25 / g.h[1], gz = 0.25 / g.h[2];
+  const double* __restrict art_volume = w.art_volume;
+  const double* __restrict deposit    = w.deposit;
+  const double* __restrict stress     = w.cell_stress;
+  const double* __restrict density    = w.cell_density;
+  const double* __restrict velocity   = w.node_velocity;
+  double* __restrict node_force       = w.node_force;
+  double* __restrict node_dmass       = w.node_dmass;
   for (long j = 0; j < w.nc[1]; ++j) {
+    const long crow = w.nc[0] * (j + w.nc[1] * k), nrow = sy * j + sz * k;
     for (long i = 0; i < w.nc[0]; ++i) {
-      const long c = i + w.nc[0] * (j + w.nc[1] * k);
-      const double va = w.art_volume[c];
+      const long c = crow + i;
+      const double va = art_volume[c];
       if (va == 0) continue;
-      const long n0 = i + sy * j + sz * k;
+      const long n0 = nrow + i;
       const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
                           n0 + sz + sy, n0 + sz + sy + 1};
-      double ve[3] = {0, 0, 0};
-      for (int a = 0; a < 8; ++a)
-        for (int d = 0; d < 3; ++d) ve[d] += 0.125 * w.node_velocity[3 * nd[a] + d];
-      const double* dep = w.deposit + kDepLanes * c;
+      // the background velocity at the centre: the 8 nodes' sum (from +0, in node order) times
+      // 1/8, which is the sum of the 8 terms v/8 to the bit (a power-of-two scaling is exact)
+      V4 sum = {0, 0, 0, 0};
+      for (int a = 0; a < 8; ++a) sum += loadXyz(velocity + 3 * nd[a]);
+      const V4 ve = 0.125 * sum;
+      const double* dep = deposit + kDepLanes * c;
       const double M    = dep[kDepMass];
-      const double* Q   = dep + kDepForce;
-      double inertia[3], ds[6];
-      for (int d = 0; d < 3; ++d) {
-        const double P = dep[kDepMomentum + d] + v_shift * Q[d];
-        inertia[d] = 0.125 * ((P - ve[d] * M) * inv_dt - Q[d]);
-      }
+      // momentum and inertial force (x y z; lane 3 holds a neighbouring lane, never stored)
+      const V4 P = load4(dep + kDepMomentum), Q = load4(dep + kDepForce);
+      V4 in4 = 0.125 * (((P + v_shift * Q) - ve * M) * inv_dt - Q);
+      in4[3] = 0.0;
+      double ds[6];
       const double vs =
           background_stress ? va : va - cell_volume * excludedFraction(w, i, j, k);
-      for (int m = 0; m < 6; ++m) ds[m] = vs * w.cell_stress[6 * c + m] - dep[kDepStress + m];
-      const double dm = 0.125 * (M - va * w.cell_density[c]);
+      for (int m = 0; m < 6; ++m) ds[m] = vs * stress[6 * c + m] - dep[kDepStress + m];
+      const double dm = 0.125 * (M - va * density[c]);
       // node a gets inertia + grad N_a . ds, grad N_a = (+-gx, +-gy, +-gz): the three columns
-      // of ds (symmetric) times the gradient's components, as vectors (x y z, 0)
-      const V4 in4  = {inertia[0], inertia[1], inertia[2], 0.0};
+      // of ds (symmetric) times the gradient's components, as vectors (x y z, 0), added in the
+      // order x, y, z (unweighted: the 2 + 4 + 8 partial sums shared by the nodes)
       const V4 colx = {gx * ds[0], gx * ds[3], gx * ds[5], 0.0};  // xx xy zx
       const V4 coly = {gy * ds[3], gy * ds[1], gy * ds[4], 0.0};  // xy yy yz
       const V4 colz = {gz * ds[5], gz * ds[4], gz * ds[2], 0.0};  // zx yz zz
+      V4 f4[8];
+      if constexpr (Weighted) {
+        for (int a = 0; a < 8; ++a) {
+          const V4 ia = in4 * inertia_weight[nd[a]];
+          f4[a] = ia + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
+                  (((a >> 2) & 1) ? colz : -colz);
+        }
+      } else {
+        const V4 x0 = in4 + -colx, x1 = in4 + colx;
+        const V4 y0 = x0 + -coly, y1 = x1 + -coly, y2 = x0 + coly, y3 = x1 + coly;
+        f4[0] = y0 + -colz, f4[1] = y1 + -colz, f4[2] = y2 + -colz, f4[3] = y3 + -colz;
+        f4[4] = y0 + colz, f4[5] = y1 + colz, f4[6] = y2 + colz, f4[7] = y3 + colz;
+      }
       for (int a = 0; a < 8; ++a) {
-        const V4 ia = inertia_weight ? in4 * inertia_weight[nd[a]] : in4;
-        const V4 f4 = ia + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
-                      (((a >> 2) & 1) ? colz : -colz);
         if (Buffered && a < 4) {
           double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);
-          b[0] = f4[0], b[1] = f4[1], b[2] = f4[2], b[3] = dm;
+          V4 out = f4[a];
+          out[3] = dm;
+          store4(b, out);
           continue;
         }
-        double* nf = w.node_force + 3 * nd[a];
-        for (int kq = 0; kq < 3; ++kq) nf[kq] += f4[kq];
-        w.node_dmass[nd[a]] += dm;
+        addXyz(node_force + 3 * nd[a], f4[a]);
+        node_dmass[nd[a]] += dm;
       }
     }
   }
@@ -569,13 +647,22 @@ void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, doubl
   std::fill(w.node_dmass + n0, w.node_dmass + n1, 0.0);
   const double inv_dt = 1.0 / dt;
   for (long k = k_begin; k < k_end; ++k) {
-    if (bottom && k == k_begin && k_begin > 0) {
-      // node layer k_begin is the call below's: kept for couplingForceCellsBottom()
-      forceCellsLayer<true>(g, w, inv_dt, v_shift, k, bottom, inertia_weight,
-                            background_stress);
+    // node layer k_begin is the call below's: kept for couplingForceCellsBottom()
+    const bool buffered = bottom && k == k_begin && k_begin > 0;
+    if (buffered) {
+      if (inertia_weight) {
+        forceCellsLayer<true, true>(g, w, inv_dt, v_shift, k, bottom, inertia_weight,
+                                    background_stress);
+      } else {
+        forceCellsLayer<true, false>(g, w, inv_dt, v_shift, k, bottom, nullptr,
+                                     background_stress);
+      }
+    } else if (inertia_weight) {
+      forceCellsLayer<false, true>(g, w, inv_dt, v_shift, k, nullptr, inertia_weight,
+                                   background_stress);
     } else {
-      forceCellsLayer<false>(g, w, inv_dt, v_shift, k, nullptr, inertia_weight,
-                             background_stress);
+      forceCellsLayer<false, false>(g, w, inv_dt, v_shift, k, nullptr, nullptr,
+                                    background_stress);
     }
   }
 }

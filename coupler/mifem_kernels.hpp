@@ -138,6 +138,28 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
                      const double* ssig, const double* sext, const DepositSlab* slab,
                      KernelCounts& counts) noexcept;
 
+/// A sample's box on the grid (sampleBoxes()), what the deposit needs of its centre and extent:
+/// per direction the first cell the box overlaps, the number of cells with a non-zero overlap,
+/// the fraction of the box in the first, in each middle and in the last cell (f[d][0..2]; a
+/// box of one cell has its fraction in f[d][0]), and the cell of the centre; whether the centre
+/// lies outside the grid, whether the box spans more cells than the deposit takes (part lost).
+struct SampleBox {
+  double f[3][3];
+  int32_t first[3], count[3], centre[3];
+  uint8_t outside_grid, lost;
+};
+
+/// The boxes of samples [q_begin, q_end) (centres sx, extents sext) on the grid: they depend on
+/// the grid only, not on the window, and are computed once per sampling (split over the samples
+/// for threads), instead of by every slab of depositBodySlab().
+void sampleBoxes(const GridGeom& g, size_t q_begin, size_t q_end, const double* sx,
+                 const double* sext, SampleBox* box) noexcept;
+
+/// depositBodySlab() with the samples' boxes from sampleBoxes(): the same values.
+void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+                      const double* sw, const double* sv, const double* sa, const double* srho,
+                      const double* ssig, const DepositSlab* slab, KernelCounts& counts) noexcept;
+
 /// The coupling force and mass change with the background's own one-point quadrature per cell
 /// applied to the body's deposit (depositBody()): for each cell c with artificial volume V^A_c,
 ///   F_i  += N_i(x_c) [ (P_c - v^E(x_c) M_c) / dt - Q_c ] + grad N_i(x_c) . (V^A_c sigma_c - S_c)
