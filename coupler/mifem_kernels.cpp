@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <type_traits>
 
 #ifdef __AVX__
 #include <immintrin.h>
@@ -253,14 +254,32 @@ size_t sampleBodyRange(size_t e_begin, size_t e_end, size_t q_begin, const int64
 namespace {
 constexpr long kMaxSpan = 64;  // cells per direction one sample box may span
 
-/// Per direction the cells a sample's box overlaps (SampleBox), read into f[0..count-1].
+/// Per direction the fractions of a sample's box (SampleBox, count > 0) into f[0..count-1].
 inline void spanFractions(const SampleBox& b, int d, double* f) {
   const long n = b.count[d];
-  if (n <= 0) return;
+  const double fm = b.f[d][1];
+  if (n <= 9) {
+    // the middle cells' by two vector stores (what lies past f[n - 1] is never read)
+    const V4 m = {fm, fm, fm, fm};
+    store4(f + 1, m), store4(f + 5, m);
+  } else {
+    for (long i = 1; i + 1 < n; ++i) f[i] = fm;
+  }
   f[0] = b.f[d][0];
-  for (long i = 1; i + 1 < n; ++i) f[i] = b.f[d][1];
   if (n > 1) f[n - 1] = b.f[d][2];
 }
+
+/// The window's cell box and strides, copied out of the WindowView once per deposit.
+struct WindowCells {
+  long lo[3], hi[3], sy, sz;
+  explicit WindowCells(const WindowView& w)
+      : lo{w.lo[0], w.lo[1], w.lo[2]}, hi{w.hi[0], w.hi[1], w.hi[2]}, sy(w.nc[0]),
+        sz(w.nc[0] * w.nc[1]) {}
+  long cell(long i, long j, long k) const {
+    if (i < lo[0] || i >= hi[0] || j < lo[1] || j >= hi[1] || k < lo[2] || k >= hi[2]) return -1;
+    return (i - lo[0]) + sy * (j - lo[1]) + sz * (k - lo[2]);
+  }
+};
 
 /// The box of sample x (extent ext) on the grid. Per direction the cells [a, b] overlaps, in
 /// cell units (what lies beyond the grid's faces folded onto the boundary cell): the part of
@@ -313,13 +332,45 @@ inline void makeBox(const GridGeom& g, const double* inv_h, const double* x, con
 /// kMaxSpan cells): that part is lost and the caller counts it. With `slab`, only the cells of
 /// the slab get add() calls (whether the sample lost a part is still judged over all its cells);
 /// each cell gets the same fraction, computed the same way, as without it.
+/// The cells of a box of NX x ny x NZ cells (NX, NZ at most 2) from local cell c0, all inside
+/// the window and the slab: add(c, (fz * fy) * fx), as the general loops of depositSample().
+template <int NX, int NZ, typename Add>
+[[gnu::always_inline]] inline void depositRows(const WindowCells& w, const SampleBox& box,
+                                               long c0, long ny, const double* fy, Add&& add) {
+  const double fx[2] = {box.f[0][0], box.f[0][2]}, fz[2] = {box.f[2][0], box.f[2][2]};
+  for (int k = 0; k < NZ; ++k) {
+    long row = c0 + w.sz * k;
+    for (long j = 0; j < ny; ++j, row += w.sy) {
+      const double fj = fz[k] * fy[j];
+      for (int i = 0; i < NX; ++i) add(row + i, fj * fx[i]);
+    }
+  }
+}
+
 template <typename Add>
-[[gnu::always_inline]] inline bool depositSample(const WindowView& w, const SampleBox& box,
+[[gnu::always_inline]] inline bool depositSample(const WindowCells& w, const SampleBox& box,
                                                  const DepositSlab* slab, Add&& add) {
   const long first[3] = {box.first[0], box.first[1], box.first[2]};
   const long count[3] = {box.count[0], box.count[1], box.count[2]};
   bool lost = box.lost != 0;
   if (count[0] == 0 || count[1] == 0 || count[2] == 0) return !lost;
+  // the common case: a box of at most 2 cells along x and z, inside the window and not cut by
+  // the slab (the same cells and products as the general loops below, the x and z loops unrolled)
+  if (count[0] <= 2 && count[2] <= 2 && first[0] >= w.lo[0] && first[1] >= w.lo[1] &&
+      first[2] >= w.lo[2] && first[0] + count[0] <= w.hi[0] && first[1] + count[1] <= w.hi[1] &&
+      first[2] + count[2] <= w.hi[2] &&
+      (!slab || (first[slab->axis] >= slab->lo && first[slab->axis] + count[slab->axis] <= slab->hi))) {
+    const long c0 = (first[0] - w.lo[0]) + w.sy * (first[1] - w.lo[1]) + w.sz * (first[2] - w.lo[2]);
+    double fy[kMaxSpan];
+    spanFractions(box, 1, fy);
+    switch ((count[0] - 1) + 2 * (count[2] - 1)) {
+      case 0: depositRows<1, 1>(w, box, c0, count[1], fy, add); break;
+      case 1: depositRows<2, 1>(w, box, c0, count[1], fy, add); break;
+      case 2: depositRows<1, 2>(w, box, c0, count[1], fy, add); break;
+      default: depositRows<2, 2>(w, box, c0, count[1], fy, add); break;
+    }
+    return !lost;
+  }
   double f[3][kMaxSpan];
   for (int d = 0; d < 3; ++d) spanFractions(box, d, f[d]);
   // the part of the box's cells this call adds to: [b, e) per direction (local to the box)
@@ -350,16 +401,28 @@ template <typename Add>
     return !lost;
   }
   // every fraction is positive here (the zero ones are left out of the box), so every cell gets
-  // its add() (a product that underflowed to 0 adds +-0: no change)
-  const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
-  const long c0 = (first[0] - w.lo[0]) + sy * (first[1] - w.lo[1]) + sz * (first[2] - w.lo[2]);
-  for (long k = b[2]; k < e[2]; ++k) {
-    const double fk = f[2][k];
-    for (long j = b[1]; j < e[1]; ++j) {
-      const double fj = fk * f[1][j];
-      const long row = c0 + sy * j + sz * k;
-      for (long i = b[0]; i < e[0]; ++i) add(row + i, fj * f[0][i]);
+  // its add() (a product that underflowed to 0 adds +-0: no change); the rows along x of one
+  // or two cells (a box narrower than a cell) with their loop unrolled
+  const long sy = w.sy, sz = w.sz;
+  const long c0 = (first[0] - w.lo[0] + b[0]) + sy * (first[1] - w.lo[1]) + sz * (first[2] - w.lo[2]);
+  const double* fx = f[0] + b[0];
+  auto rows = [&](auto nx) __attribute__((always_inline)) {
+    for (long k = b[2]; k < e[2]; ++k) {
+      const double fk = f[2][k];
+      for (long j = b[1]; j < e[1]; ++j) {
+        const double fj = fk * f[1][j];
+        const long row = c0 + sy * j + sz * k;
+        for (long i = 0; i < nx; ++i) add(row + i, fj * fx[i]);
+      }
     }
+  };
+  const long nx = e[0] - b[0];
+  if (nx == 1) {
+    rows(std::integral_constant<long, 1>{});
+  } else if (nx == 2) {
+    rows(std::integral_constant<long, 2>{});
+  } else {
+    rows(nx);
   }
   return !lost;
 }
@@ -409,7 +472,8 @@ void indicator(const GridGeom& g, WindowView& w, size_t ns, const double* sx, co
       const double inv_h[3] = {1.0 / g.h[0], 1.0 / g.h[1], 1.0 / g.h[2]};
       SampleBox box;
       makeBox(g, inv_h, sx + 3 * q, sext + 3 * q, box);
-      ok = depositSample(w, box, nullptr, [&](long c, double f) { w.art_volume[c] += f * wq; });
+      ok = depositSample(WindowCells(w), box, nullptr,
+                         [&](long c, double f) { w.art_volume[c] += f * wq; });
     }
     if (!ok) {
       ++counts.outside_window;
@@ -446,6 +510,7 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
   const int ax = slab ? slab->axis : 0;
   const long own_lo = slab ? slab->lo : 0, own_hi = slab ? slab->hi : 0;
   double* __restrict dep = w.deposit;
+  const WindowCells wc(w);
   SampleBox scratch;
   for (size_t q = 0; q < ns; ++q) {
     const SampleBox& box = box_of(q, scratch);
@@ -457,7 +522,7 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
     }
     bool counted = true;
     if (slab) {
-      const long ci = clampl(box.centre[ax], w.lo[ax], w.hi[ax] - 1);
+      const long ci = clampl(box.centre[ax], wc.lo[ax], wc.hi[ax] - 1);
       counted = ci >= own_lo && ci < own_hi;
       // a sample not counted here and with no cell in the slab has nothing to do here
       if (!counted && (box.first[ax] >= own_hi || box.first[ax] + box.count[ax] <= own_lo)) continue;
@@ -477,7 +542,7 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
       double* d = dep + kDepLanes * c;
       for (int i = 0; i < 4; ++i) store4(d + 4 * i, load4(d + 4 * i) + f * lanes[i]);
     };
-    const bool ok = depositSample(w, box, slab, add);
+    const bool ok = depositSample(wc, box, slab, add);
     if (!ok && counted) {
       ++counts.outside_window;
       if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
