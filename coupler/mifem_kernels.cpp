@@ -257,7 +257,7 @@ constexpr long kMaxSpan = 64;  // cells per direction one sample box may span
 /// Per direction the fractions of a sample's box (SampleBox, count > 0) into f[0..count-1].
 inline void spanFractions(const SampleBox& b, int d, double* f) {
   const long n = b.count[d];
-  const double fm = b.f[d][1];
+  const double fm = b.f[1][d];
   if (n <= 9) {
     // the middle cells' by two vector stores (what lies past f[n - 1] is never read)
     const V4 m = {fm, fm, fm, fm};
@@ -265,8 +265,8 @@ inline void spanFractions(const SampleBox& b, int d, double* f) {
   } else {
     for (long i = 1; i + 1 < n; ++i) f[i] = fm;
   }
-  f[0] = b.f[d][0];
-  if (n > 1) f[n - 1] = b.f[d][2];
+  f[0] = b.f[0][d];
+  if (n > 1) f[n - 1] = b.f[2][d];
 }
 
 /// The window's cell box and strides, copied out of the WindowView once per deposit.
@@ -281,63 +281,80 @@ struct WindowCells {
   }
 };
 
-/// The box of sample x (extent ext) on the grid. Per direction the cells [a, b] overlaps, in
-/// cell units (what lies beyond the grid's faces folded onto the boundary cell): the part of
-/// [a, b] in [i0, i0 + 1] in the first cell (i0 = floor(a), or the clamped 0 > a), [i1, b] in
-/// the last (i1 = floor(b), or the clamped n - 1 < b), the whole cell (length exactly 1) in
-/// between, each over b - a. Only the last cell can have a zero overlap (b on its lower face):
-/// it is left out. A box of more than kMaxSpan cells keeps the first kMaxSpan and is marked lost.
-inline void makeBox(const GridGeom& g, const double* inv_h, const double* x, const double* ext,
-                    SampleBox& box) {
-  box.outside_grid = insideGrid(g, x) ? 0 : 1;
-  bool lost = false;
-  for (int d = 0; d < 3; ++d) {
-    const double h = g.h[d];
-    double e = ext[d];
-    if (!(e > 0)) e = 1e-12 * h;
-    const double a = (x[d] - 0.5 * e - g.lower[d]) / h, b = (x[d] + 0.5 * e - g.lower[d]) / h;
-    const long n = g.n[d];
-    long i0 = static_cast<long>(std::floor(a)), i1 = static_cast<long>(std::floor(b));
-    if (i0 < 0) i0 = 0;
-    if (i1 > n - 1) i1 = n - 1;
-    long count = i1 >= i0 ? i1 - i0 + 1 : 0;
-    if (count > kMaxSpan) count = kMaxSpan, lost = true;
-    const double inv_len = 1.0 / (b - a);
-    double f0 = 0, fm = 0, fl = 0;
-    if (count == 1) {
-      f0 = b > a ? (b - a) * inv_len : 0.0;
-      if (f0 == 0) count = 0;
-    } else if (count > 1) {
-      f0 = (static_cast<double>(i0 + 1) - a) * inv_len;
-      const double cl = static_cast<double>(i0 + count - 1);
-      fl = b > cl ? (b - cl) * inv_len : 0.0;
-      if (fl == 0) {
-        --count;
-        fl = count > 1 ? inv_len : 0.0;  // the new last is a whole cell (or the first)
-      }
-      fm = count > 2 ? inv_len : 0.0;
-    }
-    box.first[d] = static_cast<int32_t>(i0);
-    box.count[d] = static_cast<int32_t>(count);
-    box.f[d][0] = f0, box.f[d][1] = fm, box.f[d][2] = fl;
-    // the centre's cell (which slab counts the sample), as depositBodySlab() always located it
-    box.centre[d] =
-        box.outside_grid ? 0 : static_cast<int32_t>(std::floor((x[d] - g.lower[d]) * inv_h[d]));
-  }
-  box.lost = lost ? 1 : 0;
+/// floor() per lane (roundpd with AVX).
+inline V4 floor4(V4 v) {
+#ifdef __AVX__
+  return __builtin_bit_cast(V4, _mm256_round_pd(__builtin_bit_cast(__m256d, v),
+                                                _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
+#else
+  return V4{std::floor(v[0]), std::floor(v[1]), std::floor(v[2]), std::floor(v[3])};
+#endif
 }
 
-/// Deposit a sample over the cells its box overlaps: add(local cell, fraction) for every cell
-/// with a non-zero overlap. Returns false when part of the box fell outside the window (or past
-/// kMaxSpan cells): that part is lost and the caller counts it. With `slab`, only the cells of
-/// the slab get add() calls (whether the sample lost a part is still judged over all its cells);
-/// each cell gets the same fraction, computed the same way, as without it.
+/// The box of sample x (extent ext) on the grid, the three directions in the lanes of vectors
+/// (each lane the operations of the scalar formulas, in the same order). Per direction the
+/// cells [a, b] overlaps, in cell units (what lies beyond the grid's faces folded onto the
+/// boundary cell): the part of [a, b] in [i0, i0 + 1] in the first cell (i0 = floor(a), or the
+/// clamped 0 > a), [i1, b] in the last (i1 = floor(b), or the clamped n - 1 < b), the whole
+/// cell (length exactly 1) in between, each over b - a. Only the last cell can have a zero
+/// overlap (b on its lower face): it is left out. A box of more than kMaxSpan cells keeps the
+/// first kMaxSpan and is marked lost. The cell indices are exact integers in doubles.
+inline void makeBox(const GridGeom& g, const double* x, const double* ext, SampleBox& box) {
+  const V4 X = load3(x), H = {g.h[0], g.h[1], g.h[2], 1.0};
+  const V4 L = {g.lower[0], g.lower[1], g.lower[2], 0.0};
+  const V4 N = {static_cast<double>(g.n[0]), static_cast<double>(g.n[1]),
+                static_cast<double>(g.n[2]), 1.0};
+  // inside the grid (within 1e-9 of a cell), as insideGrid(); the centre's cell from the same s
+  const V4 S = (X - L) / H;
+  const V4i in = (S >= -1e-9) & (S <= N + 1e-9);
+  box.outside_grid = (in[0] & in[1] & in[2]) ? 0 : 1;
+  if (box.outside_grid) {
+    // not deposited: only defined values
+    box = SampleBox{};
+    box.outside_grid = 1;
+    return;
+  }
+  V4 E = load3(ext);
+  E = E > 0.0 ? E : 1e-12 * H;
+  const V4 A = (X - 0.5 * E - L) / H, B = (X + 0.5 * E - L) / H;
+  const V4 zero = {0, 0, 0, 0}, one = {1, 1, 1, 1}, span = V4{} + static_cast<double>(kMaxSpan);
+  V4 i0 = floor4(A), i1 = floor4(B);
+  i0 = i0 < zero ? zero : (i0 > N ? N : i0);  // past n - 1: no cell (i1 < i0)
+  i1 = i1 > N - one ? N - one : i1;
+  V4 count = i1 >= i0 ? i1 - i0 + one : zero;
+  const V4i cut = count > span;
+  count = cut ? span : count;
+  const V4 inv_len = one / (B - A);
+  const V4 f_single = B > A ? (B - A) * inv_len : zero;
+  const V4 f_first  = ((i0 + one) - A) * inv_len;
+  const V4 cl = (i0 + count) - one;
+  V4 fl = B > cl ? (B - cl) * inv_len : zero;
+  const V4i single = count == one, several = count > one;
+  V4 f0 = single ? f_single : (several ? f_first : zero);
+  count = (single & (f0 == zero)) ? zero : count;
+  const V4i drop = several & (fl == zero);
+  count = drop ? count - one : count;
+  fl = drop ? (count > one ? inv_len : zero) : fl;
+  fl = count > one ? fl : zero;
+  const V4 fm = count > 2.0 ? inv_len : zero;
+  store4(box.f[0], f0), store4(box.f[1], fm), store4(box.f[2], fl);
+  // the cell indices (inside the grid: in [-1, n]) to int32; the centre's cell is only which
+  // slab counts the sample
+  const V4 C = floor4(S);
+  for (int d = 0; d < 3; ++d) {
+    box.first[d]  = static_cast<int32_t>(i0[d]);
+    box.count[d]  = static_cast<int32_t>(count[d]);
+    box.centre[d] = static_cast<int32_t>(C[d]);
+  }
+  box.lost = (cut[0] | cut[1] | cut[2]) ? 1 : 0;
+}
+
 /// The cells of a box of NX x ny x NZ cells (NX, NZ at most 2) from local cell c0, all inside
 /// the window and the slab: add(c, (fz * fy) * fx), as the general loops of depositSample().
 template <int NX, int NZ, typename Add>
 [[gnu::always_inline]] inline void depositRows(const WindowCells& w, const SampleBox& box,
                                                long c0, long ny, const double* fy, Add&& add) {
-  const double fx[2] = {box.f[0][0], box.f[0][2]}, fz[2] = {box.f[2][0], box.f[2][2]};
+  const double fx[2] = {box.f[0][0], box.f[2][0]}, fz[2] = {box.f[0][2], box.f[2][2]};
   for (int k = 0; k < NZ; ++k) {
     long row = c0 + w.sz * k;
     for (long j = 0; j < ny; ++j, row += w.sy) {
@@ -469,9 +486,8 @@ void indicator(const GridGeom& g, WindowView& w, size_t ns, const double* sx, co
       }
     } else {
       const double wq = sw[q];
-      const double inv_h[3] = {1.0 / g.h[0], 1.0 / g.h[1], 1.0 / g.h[2]};
       SampleBox box;
-      makeBox(g, inv_h, sx + 3 * q, sext + 3 * q, box);
+      makeBox(g, sx + 3 * q, sext + 3 * q, box);
       ok = depositSample(WindowCells(w), box, nullptr,
                          [&](long c, double f) { w.art_volume[c] += f * wq; });
     }
@@ -559,18 +575,16 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
 
 void sampleBoxes(const GridGeom& g, size_t q_begin, size_t q_end, const double* sx,
                  const double* sext, SampleBox* box) noexcept {
-  const double inv_h[3] = {1.0 / g.h[0], 1.0 / g.h[1], 1.0 / g.h[2]};
-  for (size_t q = q_begin; q < q_end; ++q) makeBox(g, inv_h, sx + 3 * q, sext + 3 * q, box[q]);
+  for (size_t q = q_begin; q < q_end; ++q) makeBox(g, sx + 3 * q, sext + 3 * q, box[q]);
 }
 
 void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
                      const double* sw, const double* sv, const double* sa, const double* srho,
                      const double* ssig, const double* sext, const DepositSlab* slab,
                      KernelCounts& counts) noexcept {
-  const double inv_h[3] = {1.0 / g.h[0], 1.0 / g.h[1], 1.0 / g.h[2]};
   depositSlab(g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
               [&](size_t q, SampleBox& b) -> const SampleBox& {
-                makeBox(g, inv_h, sx + 3 * q, sext + 3 * q, b);
+                makeBox(g, sx + 3 * q, sext + 3 * q, b);
                 return b;
               });
 }

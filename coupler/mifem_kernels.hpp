@@ -139,13 +139,14 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
                      KernelCounts& counts) noexcept;
 
 /// A sample's box on the grid (sampleBoxes()), what the deposit needs of its centre and extent:
-/// per direction the first cell the box overlaps, the number of cells with a non-zero overlap,
-/// the fraction of the box in the first, in each middle and in the last cell (f[d][0..2]; a
-/// box of one cell has its fraction in f[d][0]), and the cell of the centre; whether the centre
-/// lies outside the grid, whether the box spans more cells than the deposit takes (part lost).
+/// per direction d the first cell the box overlaps, the number of cells with a non-zero
+/// overlap, the fraction of the box in the first, in each middle and in the last cell
+/// (f[0][d], f[1][d], f[2][d]; a box of one cell has its fraction in f[0][d]), and the cell of
+/// the centre; whether the centre lies outside the grid, whether the box spans more cells than
+/// the deposit takes (part lost). Lane 3 of each row is padding.
 struct SampleBox {
-  double f[3][3];
-  int32_t first[3], count[3], centre[3];
+  double f[3][4];
+  int32_t first[4], count[4], centre[4];
   uint8_t outside_grid, lost;
 };
 
