@@ -30,6 +30,7 @@ inline V4 load4(const double* p) {
   return v;
 }
 inline void store4(double* p, V4 v) { std::memcpy(p, &v, sizeof v); }
+inline void store2(double* p, V2 v) { std::memcpy(p, &v, sizeof v); }
 inline V2 load2(const double* p) {
   V2 v;
   std::memcpy(&v, p, sizeof v);
@@ -629,14 +630,6 @@ inline V4 loadXyz(const double* p) {
 #else
 inline V4 loadXyz(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
 #endif
-/// p[0..2] += v[0..2] (x y as one 2-vector, z alone).
-inline void addXyz(double* p, V4 v) {
-  const V2 xy = {v[0], v[1]};
-  const V2 s  = load2(p) + xy;
-  std::memcpy(p, &s, sizeof s);
-  p[2] += v[2];
-}
-
 /// couplingForceCells() on the cells of layer k; with Buffered, their contributions to the
 /// layer's bottom nodes go to `bottom` instead (couplingForceCellsLayers()); with Weighted, each
 /// node's share of the inertial term times inertia_weight[node].
@@ -699,16 +692,23 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
         f4[0] = y0 + -colz, f4[1] = y1 + -colz, f4[2] = y2 + -colz, f4[3] = y3 + -colz;
         f4[4] = y0 + colz, f4[5] = y1 + colz, f4[6] = y2 + colz, f4[7] = y3 + colz;
       }
-      for (int a = 0; a < 8; ++a) {
+      // the nodes in pairs along x (a, a + 1: 6 doubles of force, 2 of mass change in a row)
+      const V2 dm2 = {dm, dm};
+      for (int a = 0; a < 8; a += 2) {
         if (Buffered && a < 4) {
-          double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);
-          V4 out = f4[a];
-          out[3] = dm;
-          store4(b, out);
+          for (int b = a; b < a + 2; ++b) {
+            V4 out = f4[b];
+            out[3] = dm;
+            store4(bottom + 4 * (4 * (i + w.nc[0] * j) + b), out);
+          }
           continue;
         }
-        addXyz(node_force + 3 * nd[a], f4[a]);
-        node_dmass[nd[a]] += dm;
+        double* nf = node_force + 3 * nd[a];
+        const V4 lo4 = __builtin_shuffle(f4[a], f4[a + 1], V4i{0, 1, 2, 4});
+        const V2 hi2 = {f4[a + 1][1], f4[a + 1][2]};
+        store4(nf, load4(nf) + lo4);
+        store2(nf + 4, load2(nf + 4) + hi2);
+        store2(node_dmass + nd[a], load2(node_dmass + nd[a]) + dm2);
       }
     }
   }
