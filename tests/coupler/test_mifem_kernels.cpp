@@ -307,6 +307,61 @@ TEST(MifemKernels, IndicatorOfAnOffsetBoxIsItsExactOverlapAndMovesSmoothly) {
   EXPECT_LT(worst_sum, 1e-15);
 }
 
+TEST(MifemKernels, SampleBoxesAreTheExactOverlapsWithTheEmptyCellsLeftOut) {
+  // boxes on a grid of dyadic cells (h = 1/8, so faces and box ends are exact): per direction
+  // the first cell, the cells of non-zero overlap and their fractions against the overlap of
+  // [x - e/2, x + e/2] with each cell computed here; a box ending exactly on a cell face has no
+  // cell past it; a centre outside the grid is flagged
+  GridGeom g;
+  for (int d = 0; d < 3; ++d) g.lower[d] = -1.0, g.h[d] = 0.125, g.n[d] = 16;
+  const double cases[][2] = {{0.0625, 0.0625},   // inside one cell
+                             {0.125, 0.125},     // over a face, half in each
+                             {0.1875, 0.125},    // exactly one cell: no zero cell past it
+                             {0.3125, 0.625},    // 5 cells, ending on a face
+                             {0.33, 0.61},       // 6 cells, fractions at both ends
+                             {-0.98, 0.1},       // folded onto the first cell at the face
+                             {0.99, 0.05}};      // and onto the last
+  long checked = 0;
+  for (const auto& cz : cases) {
+    for (const auto& cy : cases) {
+      const double x[3] = {cz[0], cy[0], -cz[0]}, e[3] = {cz[1], cy[1], cz[1]};
+      SampleBox b;
+      sampleBoxes(g, 0, 1, x, e, &b);
+      ASSERT_EQ(b.outside_grid, 0);
+      ASSERT_EQ(b.lost, 0);
+      for (int d = 0; d < 3; ++d) {
+        const double a0 = (x[d] - 0.5 * e[d] - g.lower[d]) / g.h[d];
+        const double a1 = (x[d] + 0.5 * e[d] - g.lower[d]) / g.h[d];
+        std::vector<long> cells;
+        std::vector<double> frac;
+        for (long i = 0; i < g.n[d]; ++i) {
+          // the part of [a0, a1] in cell i, the outside folded onto the boundary cells
+          const double lo = i == 0 ? std::min(a0, 0.0) : double(i);
+          const double hi = i == g.n[d] - 1 ? std::max(a1, double(g.n[d])) : double(i + 1);
+          const double o = std::min(hi, a1) - std::max(lo, a0);
+          if (o > 0) cells.push_back(i), frac.push_back(o / (a1 - a0));
+        }
+        ASSERT_EQ(b.count[d], static_cast<long>(cells.size())) << "d " << d << " x " << x[d];
+        EXPECT_EQ(b.first[d], cells[0]);
+        double sum = 0;
+        for (size_t m = 0; m < cells.size(); ++m) {
+          const double f = m == 0 ? b.f[0][d] : (m + 1 == cells.size() ? b.f[2][d] : b.f[1][d]);
+          EXPECT_NEAR(f, frac[m], 1e-14);
+          EXPECT_GT(f, 0.0);
+          sum += f;
+        }
+        EXPECT_NEAR(sum, 1.0, 1e-14);
+        ++checked;
+      }
+    }
+  }
+  const double out[3] = {1.5, 0, 0}, e[3] = {0.1, 0.1, 0.1};
+  SampleBox b;
+  sampleBoxes(g, 0, 1, out, e, &b);
+  EXPECT_EQ(b.outside_grid, 1);
+  std::printf("sample boxes: %ld direction spans against the exact overlaps\n", checked);
+}
+
 TEST(MifemKernels, TractionOfAUniformStressBalancesAndGivesTheVirial) {
   GridGeom g = grid();
   Win win(g);
@@ -1050,6 +1105,25 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
       });
       EXPECT_TRUE(sameBits(w1.deposit, w3.deposit)) << "axis " << axis;
       EXPECT_TRUE(sameBits(w1.av, w3.av) && sameBits(w1.frac, w3.frac)) << "axis " << axis;
+      // the same slabs from the samples' boxes, placed in three parts (as Mifem does)
+      {
+        std::vector<SampleBox> boxes(s3.n);
+        pool.run([&](int t) {
+          size_t q0, q1;
+          splitRange(s3.n, t, 3, q0, q1);
+          sampleBoxes(g, q0, q1, s3.x.data(), s3.ext.data(), boxes.data());
+        });
+        SubWin w4(wb[0], wb[1]);
+        KernelCounts d4[3];
+        pool.run([&](int t) {
+          depositBoxesSlab(g, w4.w, s3.n, boxes.data(), s3.w.data(), s3.v.data(), s3.a.data(),
+                           s3.rho.data(), s3.sig.data(), &slab[t], d4[t]);
+        });
+        EXPECT_TRUE(sameBits(w1.deposit, w4.deposit) && sameBits(w1.av, w4.av) &&
+                    sameBits(w1.frac, w4.frac)) << "boxes, axis " << axis;
+        EXPECT_EQ(d1.outside_window, d4[0].outside_window + d4[1].outside_window + d4[2].outside_window);
+        EXPECT_EQ(d1.outside_grid, d4[0].outside_grid + d4[1].outside_grid + d4[2].outside_grid);
+      }
       EXPECT_EQ(d1.outside_window, d3[0].outside_window + d3[1].outside_window + d3[2].outside_window);
       EXPECT_EQ(d1.outside_grid, d3[0].outside_grid + d3[1].outside_grid + d3[2].outside_grid);
       long first = -1;
