@@ -1135,20 +1135,26 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
       }
       // the cell force on three z-layer ranges, the cuts' contributions added afterwards
       if (axis == 2) {
-        couplingForceCells(g, w1.w, 1e-6, 3e-7);
-        const long nz = w3.w.nc[2];
-        const long k_cut[4] = {0, 2, nz / 2, nz};
-        std::vector<double> bottom(3 * 16 * w3.w.nc[0] * w3.w.nc[1]);
-        pool.run([&](int t) {
-          couplingForceCellsLayers(g, w3.w, 1e-6, 3e-7, k_cut[t], k_cut[t + 1],
-                                   bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t);
-        });
-        for (int t = 1; t < 3; ++t)
-          couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t);
-        EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm));
-        double fmax = 0;
-        for (double f : w1.force) fmax = std::max(fmax, std::abs(f));
-        EXPECT_GT(fmax, 0.0);
+        // without and with per-node inertia weights in [0, 1] (interface_velocity: pin)
+        std::vector<double> weight(w1.w.nodes());
+        for (auto& x : weight) x = 0.5 + 0.5 * u(rng);
+        for (const double* iw : {static_cast<const double*>(nullptr), static_cast<const double*>(weight.data())}) {
+          couplingForceCells(g, w1.w, 1e-6, 3e-7, iw);
+          const long nz = w3.w.nc[2];
+          const long k_cut[4] = {0, 2, nz / 2, nz};
+          std::vector<double> bottom(3 * 16 * w3.w.nc[0] * w3.w.nc[1]);
+          pool.run([&](int t) {
+            couplingForceCellsLayers(g, w3.w, 1e-6, 3e-7, k_cut[t], k_cut[t + 1],
+                                     bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t, iw);
+          });
+          for (int t = 1; t < 3; ++t)
+            couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t);
+          EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm))
+              << (iw ? "weighted" : "unweighted");
+          double fmax = 0;
+          for (double f : w1.force) fmax = std::max(fmax, std::abs(f));
+          EXPECT_GT(fmax, 0.0);
+        }
       }
     }
     // the traction: serial, then three face ranges with their own memos
