@@ -38,17 +38,6 @@ inline V2 load2(const double* p) {
 }
 
 inline long clampl(long v, long lo, long hi) { return v < lo ? lo : (v > hi ? hi : v); }
-
-/// Is x inside the grid (within 1e-9 of a cell)? The cheap part of locate().
-inline bool insideGrid(const GridGeom& g, const double* x) {
-  for (int d = 0; d < 3; ++d) {
-    const double s = (x[d] - g.lower[d]) / g.h[d];
-    if (!(s >= -1e-9 && s <= static_cast<double>(g.n[d]) + 1e-9)) return false;
-  }
-  return true;
-}
-
-
 }  // namespace
 
 bool locate(const GridGeom& g, const double* x, long* cell, double* N, double* dN) noexcept {
@@ -305,7 +294,7 @@ inline void makeBox(const GridGeom& g, const double* x, const double* ext, Sampl
   const V4 L = {g.lower[0], g.lower[1], g.lower[2], 0.0};
   const V4 N = {static_cast<double>(g.n[0]), static_cast<double>(g.n[1]),
                 static_cast<double>(g.n[2]), 1.0};
-  // inside the grid (within 1e-9 of a cell), as insideGrid(); the centre's cell from the same s
+  // inside the grid (within 1e-9 of a cell), as locate() tests it; the centre's cell from the same s
   const V4 S = (X - L) / H;
   const V4i in = (S >= -1e-9) & (S <= N + 1e-9);
   box.outside_grid = (in[0] & in[1] & in[2]) ? 0 : 1;
