@@ -1,33 +1,8 @@
 #include "coupler/workers.hpp"
 
 #include <algorithm>
-#include <chrono>
 
 namespace celeris::coupler {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-// how long a waiting thread spins before it sleeps: a worker between runs, the caller for the
-// other parts (it has nothing else to do, and its core is idle otherwise)
-constexpr auto kWorkerSpin = std::chrono::microseconds(30);
-constexpr auto kCallerSpin = std::chrono::microseconds(200);
-
-inline void relax() { __builtin_ia32_pause(); }
-
-/// Spin until pred() or `span` has passed; returns pred().
-template <typename Pred>
-bool spinFor(Clock::duration span, Pred&& pred) {
-  if (pred()) return true;
-  const auto until = Clock::now() + span;
-  while (true) {
-    for (int i = 0; i < 32; ++i) {
-      relax();
-      if (pred()) return true;
-    }
-    if (Clock::now() >= until) return pred();
-  }
-}
-}  // namespace
 
 int Workers::resolve(int threads) {
   if (threads > 0) return threads;
@@ -43,7 +18,7 @@ Workers::Workers(int threads) : n_(resolve(threads)) {
 Workers::~Workers() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    stop_.store(true);
+    stop_ = true;
   }
   wake_.notify_all();
   for (auto& th : threads_) th.join();
@@ -61,7 +36,7 @@ void Workers::work(uint32_t generation, const std::function<void(int)>& f) {
     f(static_cast<int>(cur & 0xffffffffu));
     if (remaining_.fetch_sub(1) == 1) {
       std::lock_guard<std::mutex> lock(mutex_);  // no lost wake-up of the caller
-      if (caller_waits_) done_.notify_all();
+      done_.notify_all();
     }
     cur = ticket_.load();
   }
@@ -73,43 +48,33 @@ void Workers::run(const std::function<void(int)>& f) {
     return;
   }
   uint32_t generation;
-  bool wake;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    generation = generation_.load() + 1;
-    job_.store(&f);
+    generation = ++generation_;
+    job_       = &f;
     remaining_.store(n_);
     ticket_.store(static_cast<uint64_t>(generation) << 32);
-    generation_.store(generation, std::memory_order_release);  // publishes the three above
-    wake = sleeping_ > 0;
   }
-  if (wake) wake_.notify_all();
+  wake_.notify_all();
   work(generation, f);
-  if (!spinFor(kCallerSpin, [this] { return remaining_.load() == 0; })) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    caller_waits_ = true;
-    done_.wait(lock, [this] { return remaining_.load() == 0; });
-    caller_waits_ = false;
-  }
-  job_.store(nullptr);
+  std::unique_lock<std::mutex> lock(mutex_);
+  done_.wait(lock, [this] { return remaining_.load() == 0; });
+  job_ = nullptr;
 }
 
 void Workers::loop() {
   uint32_t seen = 0;
   while (true) {
-    auto fresh = [&] { return stop_.load() || generation_.load(std::memory_order_acquire) != seen; };
-    if (!spinFor(kWorkerSpin, fresh)) {
+    const std::function<void(int)>* job;
+    uint32_t generation;
+    {
       std::unique_lock<std::mutex> lock(mutex_);
-      ++sleeping_;
-      wake_.wait(lock, fresh);
-      --sleeping_;
+      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation = generation_;
+      job  = job_;
     }
-    if (stop_.load()) return;
-    const uint32_t generation = generation_.load(std::memory_order_acquire);
-    seen = generation;
-    // a part claimed for this generation keeps its run (and *job) alive until it is done; a job
-    // of a later run read with an earlier generation finds no part to claim (work() checks)
-    const std::function<void(int)>* job = job_.load();
+    // a part claimed for this generation keeps its run (and *job) alive until it is done
     if (job) work(generation, *job);
   }
 }

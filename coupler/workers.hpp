@@ -5,10 +5,7 @@
 // included: when a worker is not scheduled (the cores are busy with other processes), the caller
 // runs its part too instead of waiting for it. The kernels split their work by part in a fixed
 // way, so the results do not depend on which thread ran which part (docs/coupling.md,
-// Performance). A thread that waits (a worker for the next run, the caller for the other parts)
-// spins for a few tens of microseconds before it sleeps: the kernels of a coupled step follow each
-// other within microseconds, and waking a sleeping thread costs ~15 us on this machine's
-// virtual cores (benchmarks: a condition-variable ping-pong round trip of 29 us).
+// Performance).
 #pragma once
 
 #include <atomic>
@@ -45,12 +42,9 @@ private:
   std::vector<std::thread> threads_;
   std::mutex mutex_;
   std::condition_variable wake_, done_;
-  // written under mutex_; read by a spinning worker without it (generation_ last, release)
-  std::atomic<const std::function<void(int)>*> job_{nullptr};
-  std::atomic<uint32_t> generation_{0};
-  std::atomic<bool> stop_{false};
-  int sleeping_     = 0;      ///< workers waiting on wake_; guarded by mutex_
-  bool caller_waits_ = false;  ///< run() waiting on done_; guarded by mutex_
+  const std::function<void(int)>* job_ = nullptr;  ///< guarded by mutex_
+  uint32_t generation_ = 0;                        ///< guarded by mutex_
+  bool stop_ = false;                              ///< guarded by mutex_
   /// generation << 32 | the next unclaimed part: a part is claimed for one generation only
   std::atomic<uint64_t> ticket_{0};
   std::atomic<int> remaining_{0};  ///< parts of the current run not finished
