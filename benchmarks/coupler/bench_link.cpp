@@ -66,10 +66,14 @@ int main(int argc, char** argv) {
     if (ev.kind == Link::Event::Kind::Message) peer = ev.peer;
   }
   router.watch(peer);
+  double in_send = 0;
   auto trip = [&](size_t doubles, int reps) {
+    in_send = 0;
     const auto t = Clock::now();
     for (int i = 0; i < reps; ++i) {
+      const auto ts = Clock::now();
       router.send(peer, withArray(Type::Step, doubles));
+      in_send += since(ts);
       while (true) {
         auto ev = router.receive(5000);
         if (ev.kind == Link::Event::Kind::Message) break;
@@ -83,7 +87,10 @@ int main(int argc, char** argv) {
   };
   trip(0, 50);
   std::printf("wire::Link between two processes over ipc:// (STEP answered by DATA):\n");
-  std::printf("  round trip, header only: %.1f us\n", 1e6 * trip(0, quick ? 2000 : 20000));
+  const int n0 = quick ? 2000 : 20000;
+  const double rt0 = trip(0, n0);
+  std::printf("  round trip, header only: %.1f us (of which in send() %.1f us)\n", 1e6 * rt0,
+              1e6 * in_send / n0);
   trip(131072, 5);
   std::printf("  round trip, 1 MiB each way in frames: %.1f us\n", 1e6 * trip(131072, quick ? 200 : 2000));
   router.send(peer, Message(Type::Stop));
