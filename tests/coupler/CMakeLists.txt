@@ -18,6 +18,12 @@ endforeach()
 celeris_launch_test(coupler_fault_strangers TIMEOUT 60
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/adapters/couple.py --sleep 0.005
           --u 0.5,0.2,0.1 --set scene.end_time=0.1 --intrude 0.5)
+# A participant busy in a step longer than the liveness period (heartbeat_interval 0.1 s x
+# liveness 10 = 1 s; each dummy sleeps 1.3 s per step) is not declared lost: its heartbeat thread
+# beats while the user thread computes (docs/protocol.md §1).
+celeris_launch_test(coupler_busy_participant_is_not_lost TIMEOUT 60
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/adapters/couple.py --sleep 1.3
+          --euler cpp --lagrange py --u 0.5,0.2,0.1 --set scene.end_time=0.002)
 celeris_launch_test(coupler_refuses_another_scene TIMEOUT 60
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/adapters/couple.py
           --mismatch lagrange.mesh.cells=[7,6,4])
