@@ -665,6 +665,11 @@ void Daemon::assembleEuler(bool totals) {
     bg_.all_stress.assign(6 * grid.count(), 0.0);
     bg_.all_velocity.assign(3 * gn.count(), 0.0);
   }
+  // the previous DATA read in place is released; a rank whose reply covers the whole window
+  // (the body inside one rank's block) is read in place again, the others scattered
+  bg_.window_data.reset();
+  bg_.in_stress = bg_.in_density = bg_.in_velocity = nullptr;
+  long in_place = -1;
   for (size_t r = 0; r < euler_.size(); ++r) {
     Rank& k = rank(euler_[r]);
     const Message& m = *k.data;
@@ -738,9 +743,13 @@ void Daemon::assembleEuler(bool totals) {
                         row * sizeof(double));
           }
       };
-      scatter(rc, win, 6, stress.data(), bg_.cell_stress.data());
-      scatter(rc, win, 1, dens.data(), bg_.cell_density.data());
-      scatter(rn, wn, 3, vel.data(), bg_.node_velocity.data());
+      if (rc == win && rn == wn && !win.empty()) {
+        in_place = static_cast<long>(r);
+      } else {
+        scatter(rc, win, 6, stress.data(), bg_.cell_stress.data());
+        scatter(rc, win, 1, dens.data(), bg_.cell_density.data());
+        scatter(rn, wn, 3, vel.data(), bg_.node_velocity.data());
+      }
       if (totals) {
         scatter(rc, grid, 1, dens.data(), bg_.all_density.data());
         scatter(rc, grid, 1, energy.data(), bg_.all_energy.data());
@@ -751,6 +760,15 @@ void Daemon::assembleEuler(bool totals) {
       reply(k.id, std::string("rejected DATA: ") + e.what());
       fail(strf("%s sent invalid DATA %s: %s", who(k).c_str(), when().c_str(), e.what()));
     }
+  }
+  if (in_place >= 0) {
+    // held until the next DATA (the participant writes that one elsewhere in its segment)
+    bg_.window_data = std::move(*rank(euler_[in_place]).data);
+    const Message& m = *bg_.window_data;
+    const uint64_t nc = win.count(), nn = wn.count();
+    bg_.in_stress   = m.f64Checked("cell_stress", {nc, 6}).data();
+    bg_.in_density  = m.f64Checked("cell_density", {nc}).data();
+    bg_.in_velocity = m.f64Checked("node_velocity", {nn, 3}).data();
   }
   bg_.totals_valid = totals;
   ++bg_.data_version;

@@ -13,6 +13,8 @@ using wire::ProtocolError;
 void Background::setWindow(const Box3& box) {
   if (box == window && !cell_stress.empty()) return;
   window = box;
+  window_data.reset();
+  in_stress = in_density = in_velocity = nullptr;
   const long nc = box.count(), nn = box.nodes().count();
   cell_stress.assign(6 * nc, 0.0);
   cell_density.assign(nc, 0.0);
@@ -40,9 +42,9 @@ WindowView Background::view() {
     w.nc[d] = window.hi[d] - window.lo[d];
     w.nn[d] = w.nc[d] + 1;
   }
-  w.cell_stress   = cell_stress.data();
-  w.cell_density  = cell_density.data();
-  w.node_velocity = node_velocity.data();
+  w.cell_stress   = in_stress ? in_stress : cell_stress.data();
+  w.cell_density  = in_density ? in_density : cell_density.data();
+  w.node_velocity = in_velocity ? in_velocity : node_velocity.data();
   w.art_volume    = art_volume.data();
   w.fraction      = fraction.data();
   w.real_stress   = real_stress.data();

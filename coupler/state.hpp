@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -54,6 +55,13 @@ struct Background {
   long data_step = -1;  ///< step of the DATA that filled the window
   double data_time = 0;
   std::vector<double> cell_stress, cell_density, node_velocity;
+  /// When one rank's DATA covers the window exactly, its arrays are the window's stress,
+  /// density and velocity, read in place (no copy into the vectors above; view() points into
+  /// them): the message is held here until the next DATA is assembled.
+  std::optional<wire::Message> window_data;
+  const double* in_stress = nullptr;
+  const double* in_density = nullptr;
+  const double* in_velocity = nullptr;
   std::vector<double> art_volume, fraction, real_stress, node_force, node_dmass;
   std::vector<double> deposit;  ///< (cells, kDepLanes) the body's deposit (WindowView)
   /// coupling.interface_velocity: pin — per window node the weight and target velocity the
