@@ -667,8 +667,7 @@ void Daemon::assembleEuler(bool totals) {
   }
   // the previous DATA read in place is released; a rank whose reply covers the whole window
   // (the body inside one rank's block) is read in place again, the others scattered
-  bg_.window_data.reset();
-  bg_.in_stress = bg_.in_density = bg_.in_velocity = nullptr;
+  bg_.releaseWindowData();
   long in_place = -1;
   for (size_t r = 0; r < euler_.size(); ++r) {
     Rank& k = rank(euler_[r]);

@@ -97,6 +97,14 @@ inline V4 floor4(V4 v) {
 }
 inline V4 load3(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
 inline void store3(double* p, V4 v) { p[0] = v[0], p[1] = v[1], p[2] = v[2]; }
+#ifdef __AVX__
+/// x y z of a node (3 doubles at p) in lanes 0-2, lane 3 zero; the fourth double is not read.
+inline V4 loadXyz(const double* p) {
+  return __builtin_bit_cast(V4, _mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1)));
+}
+#else
+inline V4 loadXyz(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
+#endif
 
 /// Exact volume of a trilinear hexahedron from its corners (x y z in the first three lanes):
 /// hexVolume() with the corner differences formed as vectors (the same sums per component).
@@ -609,14 +617,6 @@ void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_sh
 }
 
 namespace {
-#ifdef __AVX__
-/// x y z of a node (3 doubles at p) in lanes 0-2, lane 3 zero; the fourth double is not read.
-inline V4 loadXyz(const double* p) {
-  return __builtin_bit_cast(V4, _mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1)));
-}
-#else
-inline V4 loadXyz(const double* p) { return V4{p[0], p[1], p[2], 0.0}; }
-#endif
 /// couplingForceCells() on the cells of layer k; with Buffered, their contributions to the
 /// layer's bottom nodes go to `bottom` instead (couplingForceCellsLayers()); with Weighted, each
 /// node's share of the inertial term times inertia_weight[node].
@@ -975,8 +975,7 @@ bool interpolateStress(const GridGeom& g, WindowView& w, const double* x, double
 namespace {
 /// Lane helpers for faceTraction(): whether every lane of a comparison holds (AVX
 /// builtins with -march=native, lane by lane otherwise).
-typedef long V4l __attribute__((vector_size(32)));
-inline bool all4(V4l m) {
+inline bool all4(V4i m) {
 #if defined(__AVX__)
   return __builtin_ia32_movmskpd256(reinterpret_cast<V4>(m)) == 15;
 #else
@@ -1094,7 +1093,7 @@ struct FaceStencils {
   const V4 nA[3] = {xs[1] * xt[2] - xs[2] * xt[1], xs[2] * xt[0] - xs[0] * xt[2],
                     xs[0] * xt[1] - xs[1] * xt[0]};  // n dS (Gauss weight 1)
   V4 sc[3], fl[3];
-  V4l interior = V4l{-1, -1, -1, -1};
+  V4i interior = V4i{-1, -1, -1, -1};
   for (int d = 0; d < 3; ++d) {
     sc[d] = (xg[d] - q.lower[d]) * q.inv_h[d] - 0.5;  // in units of cell centres
     fl[d] = floor4(sc[d]);
@@ -1121,7 +1120,7 @@ struct FaceStencils {
         if (!lanes) break;
         V4 sk[6];
         fs.sum(e, sc, fl, k, sk);
-        const V4l in = base == lane(base, k);  // (point 0's stencil: every lane, others after)
+        const V4i in = base == lane(base, k);  // (point 0's stencil: every lane, others after)
         for (int m = 0; m < 6; ++m) sig[m] = k == 0 ? sk[m] : (in ? sk[m] : sig[m]);
       }
     }
@@ -1154,16 +1153,6 @@ struct FaceStencils {
     for (int gp = 1; gp < 4; ++gp) s += lane(tr[d], gp) * q.Nrow[gp];
     F[d] = s;
   }
-}
-
-/// (p[0], p[1], p[2], 0) in one load that reads nothing past p[2] (AVX masked load).
-inline V4 load3v(const double* p) {
-#if defined(__AVX__)
-  typedef long long V4q __attribute__((vector_size(32)));
-  return __builtin_ia32_maskloadpd256(reinterpret_cast<const V4*>(p), V4q{-1, -1, -1, 0});
-#else
-  return V4{p[0], p[1], p[2], 0.0};
-#endif
 }
 
 /// The grid and window constants of nodePower(), in every lane.
@@ -1199,7 +1188,7 @@ inline void nodePower(const NodeLanes& L, const WindowView& w, const double* x,
   for (int k = 0; k < 4; ++k) xk[k] = x + 3 * (i + (k < n ? k : 0));
   V4 xs[3];
   for (int d = 0; d < 3; ++d) xs[d] = V4{xk[0][d], xk[1][d], xk[2][d], xk[3][d]};
-  V4l ok = V4l{-1, -1, -1, -1};
+  V4i ok = V4i{-1, -1, -1, -1};
   V4 fl[3], wt[3][2];
   const V4 zero = bcast(0.0), one = bcast(1.0);
   for (int d = 0; d < 3; ++d) {
@@ -1224,8 +1213,8 @@ inline void nodePower(const NodeLanes& L, const WindowView& w, const double* x,
     used[k]         = false;
     if ((f[0] == 0 && f[1] == 0 && f[2] == 0) || !ok[k]) continue;
     const double* v0 = w.node_velocity + 3 * static_cast<long>(base[k]);
-    V4 acc           = wgt[0][k] * load3v(v0);
-    for (int c = 1; c < 8; ++c) acc += wgt[c][k] * load3v(v0 + L.off[c]);
+    V4 acc           = wgt[0][k] * loadXyz(v0);
+    for (int c = 1; c < 8; ++c) acc += wgt[c][k] * loadXyz(v0 + L.off[c]);
     term[k] = f[0] * acc[0] + f[1] * acc[1] + f[2] * acc[2];
     used[k] = true;
   }

@@ -13,8 +13,7 @@ using wire::ProtocolError;
 void Background::setWindow(const Box3& box) {
   if (box == window && !cell_stress.empty()) return;
   window = box;
-  window_data.reset();
-  in_stress = in_density = in_velocity = nullptr;
+  releaseWindowData();
   const long nc = box.count(), nn = box.nodes().count();
   cell_stress.assign(6 * nc, 0.0);
   cell_density.assign(nc, 0.0);

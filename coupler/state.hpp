@@ -79,6 +79,11 @@ struct Background {
   Box3 gridBox() const { return {{0, 0, 0}, {grid.cells[0], grid.cells[1], grid.cells[2]}}; }
   /// Resize the window arrays for `box` (kept when the box is unchanged).
   void setWindow(const Box3& box);
+  /// Stop reading the window in place (view() uses the vectors again) and release the DATA.
+  void releaseWindowData() {
+    window_data.reset();
+    in_stress = in_density = in_velocity = nullptr;
+  }
   WindowView view();
   /// Check that the ranks' blocks tile the grid; throws CommError naming the offending rank.
   void checkTiling() const;
