@@ -49,6 +49,11 @@ struct Rank {
   std::optional<Message> data;
   double stable_dt = 0, wall_solve = 0;
   std::string pid, host;
+  bool local = false;      ///< on the daemon's host: its clocks are the daemon's (legs below)
+  double step_sent = 0;    ///< when the last STEP left the daemon
+  /// per answered STEP, s: delivery (sent -> off the rank's socket), acceptance (-> back in the
+  /// solver), packing (advance() -> DATA sent), return (-> off the daemon's socket)
+  std::vector<float> legs[4];
   std::string bulk = "zmq";  ///< coupling.bulk as agreed at HELLO: shm or zmq
 };
 
@@ -249,6 +254,17 @@ private:
         try {
           k.stable_dt = m.scalar("stable_dt");
           k.wall_solve = m.scalar("wall_solve");
+          if (k.local && m.has("clocks")) {
+            const auto c = m.f64("clocks", {4});
+            const double t[6] = {k.step_sent, c[0], c[1], c[2], c[3], now()};
+            bool ordered = k.step_sent > 0;  // a data request has no solver legs: skipped
+            for (int i = 0; i < 5; ++i) ordered = ordered && t[i] <= t[i + 1];
+            if (ordered) {
+              for (int i = 0; i < 4; ++i) {
+                k.legs[i].push_back(static_cast<float>(t[i + 1 + (i > 1)] - t[i + (i > 1)]));
+              }
+            }
+          }
           if (!(k.stable_dt > 0)) throw wire::ProtocolError("stable_dt must be positive");
         } catch (const wire::ProtocolError& e) {
           reply(peer, std::string("rejected DATA: ") + e.what());
@@ -348,6 +364,11 @@ private:
     k.hello = true;
     k.pid   = kv["pid"];
     k.host  = kv["host"];
+    {
+      char here[256] = {0};
+      gethostname(here, sizeof(here) - 1);
+      k.local = k.host == here;
+    }
     k.bulk  = bulk;
     Message w(Type::Welcome);
     w.text = wire::keyValueText({{"method", coupling_.method},
@@ -651,6 +672,7 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
     k.awaiting = step_;
     k.data.reset();
     link_->send(k.id, std::move(m));
+    k.step_sent = now();
   }
   wall_pack_ += now() - t0;
 }
@@ -815,6 +837,7 @@ void Daemon::sendLagrange(double dt, double t, uint32_t flags, const std::vector
     k.awaiting = step_;
     k.data.reset();
     link_->send(k.id, std::move(m));
+    k.step_sent = now();
   }
   wall_pack_ += now() - t0;
 }
@@ -1244,6 +1267,22 @@ void Daemon::writeSummary(const std::string& status, const std::string& reason, 
   timing["wait_s"]     = wait;
   timing["loop_s"]     = wall_loop_;
   timing["overhead_fraction"] = wall_loop_ > 0 ? (wall_coupler_ + wait) / wall_loop_ : 0.0;
+  // the messages' legs of each co-located rank, medians in µs (docs/coupling.md, "Where the
+  // waiting goes"): the waiting above is their sum plus the solvers' imbalance
+  Json legs = Json::object();
+  for (auto& [peer, k] : ranks_) {
+    if (k.legs[0].empty()) continue;
+    Json o = Json::object();
+    static const char* kLeg[4] = {"deliver", "accept", "pack", "return"};
+    for (int i = 0; i < 4; ++i) {
+      std::vector<float> v = k.legs[i];
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      o[kLeg[i]] = 1e6 * static_cast<double>(v[v.size() / 2]);
+    }
+    o["messages"] = static_cast<double>(k.legs[0].size());
+    legs[k.id] = o;
+  }
+  timing["legs_median_us"] = legs;
   j["timing"] = timing;
   if (link_) {
     // what the daemon's socket carried (docs/protocol.md §7): array bytes by shared segment and

@@ -124,6 +124,7 @@ struct Participant::Impl {
   std::shared_ptr<Message> current;  // the STEP being executed
   Range3 recv_cells, recv_nodes;
   double returned_at = 0;  // when initialize/advance last returned (solver time starts)
+  double step_received_at = 0, advanced_at = 0;  // the STEP came off the socket; advance() began
   bool notified = false;   // the coupler was told this rank failed or left
 
   long nodesLocal() const {
@@ -390,6 +391,10 @@ struct Participant::Impl {
     }
     m.addScalar("stable_dt", stable_dt);
     m.addScalar("wall_solve", wall_solve);
+    // the message's legs on this host's steady clock (docs/protocol.md §4.1: the daemon times
+    // delivery, acceptance, packing and return of co-located ranks from them)
+    const double clocks[4] = {step_received_at, returned_at, advanced_at, now()};
+    m.add("clocks", DType::F64, {4}, clocks);
     link->send("", std::move(m));
   }
 
@@ -399,6 +404,7 @@ struct Participant::Impl {
     const double deadline = now() + timeout;
     while (true) {
       auto ev = link->receive(100);
+      step_received_at = now();
       using K = wire::Link::Event::Kind;
       if (ev.kind == K::Timeout) {
         if (now() > deadline) {
@@ -763,7 +769,8 @@ void Participant::advance(double dt) {
                           "solve with timeStep()",
                           dt, want));
   }
-  const double wall = now() - m.returned_at;
+  m.advanced_at    = now();
+  const double wall = m.advanced_at - m.returned_at;
   m.sendData(*m.current, wall, dt);
   if (m.current->flags & wire::flag::kFinal) {
     // The run is complete once the coupler confirms (STOP without ABORT).
