@@ -4,7 +4,7 @@
 find_package(Threads REQUIRED)
 
 # The wire protocol and the heartbeating socket thread, for the adapter and the daemon.
-add_library(celeris_wire STATIC src/wire.cpp src/link.cpp src/shm.cpp)
+add_library(celeris_wire STATIC src/wire.cpp src/link.cpp src/shm.cpp src/channel.cpp)
 target_link_libraries(celeris_wire PUBLIC celeris_core PkgConfig::ZMQ Threads::Threads)
 target_include_directories(celeris_wire PUBLIC ${CPPZMQ_INCLUDE} ${CMAKE_SOURCE_DIR})
 

@@ -12,6 +12,7 @@
 #include <memory>
 #include <optional>
 
+#include "adapters/src/channel.hpp"
 #include "adapters/src/link.hpp"
 #include "adapters/src/wire.hpp"
 #include "core/error.hpp"
@@ -55,6 +56,7 @@ struct Rank {
   /// solver), packing (advance() -> DATA sent), return (-> off the daemon's socket)
   std::vector<float> legs[4];
   std::string bulk = "zmq";  ///< coupling.bulk as agreed at HELLO: shm or zmq
+  std::string channel = "zmq";  ///< messages by the direct channel (pipe) or ZeroMQ (§8)
 };
 
 std::string vecText(const std::array<long, 3>& v) { return strf("(%ld, %ld, %ld)", v[0], v[1], v[2]); }
@@ -370,16 +372,41 @@ private:
       k.local = k.host == here;
     }
     k.bulk  = bulk;
+    // the direct channel (docs/protocol.md §8): a rank on this host that offers one, over ipc
+    int chan_r = -1, chan_w = -1;
+    std::string chan_why;
+    if (!wire::channelOffered(kv)) {
+      chan_why = "the participant offered none";
+    } else if (!k.local || endpoint_.rfind("ipc://", 0) != 0) {
+      chan_why = "not on this host over ipc://";
+    } else if (bulk != "shm") {
+      // the pipe carries header frames; bulk arrays in frames would be copied through it twice
+      chan_why = "its bulk arrays go by ZeroMQ frames (coupling.bulk)";
+    } else {
+      try {
+        wire::openChannel(kv, chan_r, chan_w);
+        k.channel = "pipe";
+      } catch (const CommError& e) {
+        chan_why = e.what();
+      }
+    }
+    if (k.channel != "pipe") {
+      log::info("%s: messages by ZeroMQ, no direct channel (%s)", peer.c_str(), chan_why.c_str());
+    }
     Message w(Type::Welcome);
     w.text = wire::keyValueText({{"method", coupling_.method},
                                  {"scheme", coupling_.scheme},
                                  {"heartbeat_interval", strf("%g", coupling_.heartbeat_interval)},
                                  {"heartbeat_liveness", strf("%d", coupling_.heartbeat_liveness)},
-                                 {"bulk", bulk}});
+                                 {"bulk", bulk},
+                                 {"channel", k.channel}});
     link_->send(peer, std::move(w));
+    // the WELCOME went by ZeroMQ; everything after it goes through the channel
+    if (k.channel == "pipe") link_->attachChannel(peer, chan_r, chan_w);
     link_->watch(peer);
-    log::info("registered %s (pid %s on %s, bulk arrays by %s)", peer.c_str(), k.pid.c_str(),
-              k.host.c_str(), bulk == "shm" ? "shared memory" : "ZeroMQ frames");
+    log::info("registered %s (pid %s on %s, bulk arrays by %s, messages by %s)", peer.c_str(),
+              k.pid.c_str(), k.host.c_str(), bulk == "shm" ? "shared memory" : "ZeroMQ frames",
+              k.channel == "pipe" ? "its direct channel" : "ZeroMQ");
   }
 
   // --- registration and meshes -----------------------------------------------------------------
@@ -1294,11 +1321,17 @@ void Daemon::writeSummary(const std::string& status, const std::string& reason, 
       o["frame_bytes"]   = static_cast<double>(t.frame_bytes);
       o["segment_bytes"] = static_cast<double>(t.segment_bytes);
       if (t.header_bytes) o["header_bytes"] = static_cast<double>(t.header_bytes);
+      o["channel_messages"] = static_cast<double>(t.channel_messages);  // §8
       traffic[k] = o;
     };
     put("sent", link_->sent());
     put("received", link_->received());
     traffic["bulk"] = coupling_.bulk;
+    Json chan = Json::object();  // per rank: pipe (its direct channel, §8) or zmq
+    for (auto& [peer, k] : ranks_) {
+      if (k.hello) chan[k.id] = k.channel;
+    }
+    traffic["channel"] = chan;
     j["traffic"]    = traffic;
   }
   Json coupling = Json::object();

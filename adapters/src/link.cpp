@@ -1,7 +1,15 @@
 #include "adapters/src/link.hpp"
 
+#include <pthread.h>
+#include <sys/uio.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstring>
 #include <vector>
 
+#include "adapters/src/channel.hpp"
 #include "core/log.hpp"
 
 namespace celeris::wire {
@@ -37,6 +45,28 @@ bool sendAll(zmq::socket_t& s, std::vector<zmq::message_t>& frames) {
 }
 
 zmq::message_t str(const std::string& s) { return zmq::message_t(s.data(), s.size()); }
+
+/// writev() that never raises SIGPIPE (a pipe whose reader is gone gives EPIPE instead): the
+/// signal is blocked in this thread around the call and, if the write raised it, taken back.
+ssize_t writeQuiet(int fd, const iovec* iov, int n) {
+  sigset_t pipe_set, old;
+  sigemptyset(&pipe_set);
+  sigaddset(&pipe_set, SIGPIPE);
+  pthread_sigmask(SIG_BLOCK, &pipe_set, &old);
+  ssize_t r;
+  do {
+    r = ::writev(fd, iov, n);
+  } while (r < 0 && errno == EINTR);
+  const int err = errno;
+  if (r < 0 && err == EPIPE && !sigismember(&old, SIGPIPE)) {
+    const timespec zero{0, 0};
+    while (sigtimedwait(&pipe_set, nullptr, &zero) > 0) {
+    }
+  }
+  pthread_sigmask(SIG_SETMASK, &old, nullptr);
+  errno = err;
+  return r;
+}
 }  // namespace
 
 Link::Link(Kind kind, const std::string& endpoint, const std::string& identity, Options options)
@@ -80,6 +110,7 @@ void Link::close(bool flush) {
   std::lock_guard<std::mutex> lock(mu_);
   if (closed_) return;
   closed_ = true;
+  closeChannels(flush);
   try {
     // with flush the context's teardown delivers what is queued within the linger (2 s)
     if (!flush) net_.set(zmq::sockopt::linger, 0);
@@ -132,6 +163,177 @@ void Link::drain() {
   } catch (const zmq::error_t&) {
     // the context is being terminated: nothing more will arrive
   }
+  for (auto& [peer, c] : channels_) {
+    if (c.out_beg < c.out.size() && !flushChannel(c) && watched_.count(peer)) {
+      reportLost(peer, "its channel closed (the process exited)");
+    }
+    readChannel(peer, c);
+  }
+}
+
+// --- direct channels (docs/protocol.md §8) --------------------------------------------------------
+bool Link::writeChannel(Channel& c, const std::vector<zmq::message_t>& frames) {
+  if (c.wfd < 0) return false;
+  const std::vector<uint8_t> pre = channel::prefix(frames);
+  iovec iov[channel::kMaxFrames + 1];
+  int n = 0;
+  size_t total = pre.size();
+  iov[n++] = {const_cast<uint8_t*>(pre.data()), pre.size()};
+  for (const auto& f : frames) {
+    iov[n++] = {const_cast<void*>(f.data()), f.size()};
+    total += f.size();
+  }
+  size_t done = 0;
+  if (c.out_beg == c.out.size()) {  // nothing queued before it: write now
+    const ssize_t r = writeQuiet(c.wfd, iov, n);
+    if (r < 0 && errno != EAGAIN) {
+      ::close(c.wfd);
+      c.wfd = -1;
+      c.out.clear();
+      c.out_beg = 0;
+      return false;
+    }
+    done = r < 0 ? 0 : static_cast<size_t>(r);
+    if (done == total) return true;
+  }
+  // the pipe is full: queue the rest, written when the pipe has room (send, receive, heartbeats)
+  for (int i = 0; i < n; ++i) {
+    const auto* b = static_cast<const uint8_t*>(iov[i].iov_base);
+    const size_t len = iov[i].iov_len;
+    if (done >= len) {
+      done -= len;
+      continue;
+    }
+    c.out.insert(c.out.end(), b + done, b + len);
+    done = 0;
+  }
+  return flushChannel(c);
+}
+
+bool Link::flushChannel(Channel& c) {
+  if (c.wfd < 0) return false;
+  while (c.out_beg < c.out.size()) {
+    iovec v{c.out.data() + c.out_beg, c.out.size() - c.out_beg};
+    const ssize_t r = writeQuiet(c.wfd, &v, 1);
+    if (r < 0) {
+      if (errno == EAGAIN) return true;
+      ::close(c.wfd);
+      c.wfd = -1;
+      c.out.clear();
+      c.out_beg = 0;
+      return false;
+    }
+    c.out_beg += static_cast<size_t>(r);
+  }
+  c.out.clear();
+  c.out_beg = 0;
+  return true;
+}
+
+void Link::readChannel(const std::string& peer, Channel& c) {
+  if (!c.reading || c.rfd < 0) return;
+  bool eof = false;
+  constexpr size_t kChunk = 64 * 1024;
+  while (true) {
+    if (c.in.size() - c.in_end < kChunk) {
+      if (c.in_beg > 0) {
+        std::memmove(c.in.data(), c.in.data() + c.in_beg, c.in_end - c.in_beg);
+        c.in_end -= c.in_beg;
+        c.in_beg = 0;
+      }
+      if (c.in.size() - c.in_end < kChunk) c.in.resize(std::max(c.in_end + kChunk, 2 * c.in.size()));
+    }
+    const ssize_t r = ::read(c.rfd, c.in.data() + c.in_end, c.in.size() - c.in_end);
+    if (r > 0) {
+      c.in_end += static_cast<size_t>(r);
+      continue;
+    }
+    if (r == 0) {
+      eof = true;
+      break;
+    }
+    if (errno == EINTR) continue;
+    if (errno != EAGAIN) eof = true;
+    break;
+  }
+  if (c.in_end > c.in_beg) {
+    auto w = watched_.find(peer);
+    if (w != watched_.end()) w->second = Clock::now();  // a message on the channel is a sign of life
+  }
+  while (c.in_beg < c.in_end) {
+    std::vector<zmq::message_t> frames;
+    size_t used = 0;
+    try {
+      used = channel::parse(c.in.data() + c.in_beg, c.in_end - c.in_beg, frames);
+    } catch (const ProtocolError& e) {
+      // the stream cannot be resynchronised: nothing more is read from it
+      Pending p;
+      p.peer      = peer;
+      p.malformed = strf("bytes on its channel that are no message record (%s)", e.what());
+      pending_.push_back(std::move(p));
+      c.reading = false;
+      c.in_beg = c.in_end = 0;
+      return;
+    }
+    if (used == 0) break;
+    c.in_beg += used;
+    if (frames.size() == 1 && wire::isHeartbeat(frames[0])) continue;
+    Pending p;
+    p.peer    = peer;
+    p.frames  = std::move(frames);
+    p.channel = true;
+    pending_.push_back(std::move(p));
+  }
+  if (c.in_beg == c.in_end) c.in_beg = c.in_end = 0;
+  if (eof) {
+    // every writer closed it: the peer exited (or closed its link after its last message)
+    c.reading = false;
+    ::close(c.rfd);
+    c.rfd = -1;
+    if (watched_.count(peer)) reportLost(peer, "its channel closed (the process exited)");
+  }
+}
+
+void Link::closeChannels(bool flush) {
+  const auto until = Clock::now() + std::chrono::seconds(2);
+  while (flush) {
+    std::vector<zmq::pollitem_t> items;
+    for (auto& [peer, c] : channels_) {
+      if (c.out_beg < c.out.size() && flushChannel(c) && c.out_beg < c.out.size()) {
+        items.push_back({nullptr, c.wfd, ZMQ_POLLOUT, 0});
+      }
+    }
+    if (items.empty() || Clock::now() >= until) break;
+    try {
+      zmq::poll(items.data(), items.size(), std::chrono::milliseconds(20));
+    } catch (const zmq::error_t&) {
+      break;
+    }
+  }
+  for (auto& [peer, c] : channels_) {
+    if (c.rfd >= 0) ::close(c.rfd);
+    if (c.wfd >= 0) ::close(c.wfd);
+    c.rfd = c.wfd = -1;
+  }
+  channels_.clear();
+}
+
+void Link::attachChannel(const std::string& peer, int read_fd, int write_fd) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = channels_.find(peer);
+  if (it != channels_.end()) {
+    if (it->second.rfd >= 0) ::close(it->second.rfd);
+    if (it->second.wfd >= 0) ::close(it->second.wfd);
+  }
+  Channel c;
+  c.rfd           = read_fd;
+  c.wfd           = write_fd;
+  channels_[peer] = std::move(c);
+}
+
+bool Link::hasChannel(const std::string& peer) {
+  std::lock_guard<std::mutex> lock(mu_);
+  return channels_.count(peer) > 0;
 }
 
 void Link::duties(Clock::time_point t) {
@@ -182,6 +384,16 @@ void Link::send(const std::string& peer, Message&& message) {
   sent_.frame_bytes += fr;
   sent_.segment_bytes += seg;
   std::lock_guard<std::mutex> lock(mu_);
+  auto ch = channels_.find(peer);
+  if (ch != channels_.end() && !closed_) {
+    // once a peer's channel is in use every message to it but heartbeats goes through it
+    // (docs/protocol.md §8): nothing overtakes anything
+    ++sent_.channel_messages;
+    if (!writeChannel(ch->second, frames) && watched_.count(peer)) {
+      reportLost(peer, "its channel closed (the process exited)");
+    }
+    return;
+  }
   const bool ok = sendNet(peer, frames);
   if (!ok && watched_.count(peer)) reportLost(peer, "its connection closed");
 }
@@ -232,9 +444,15 @@ Link::Event Link::receive(int timeout_ms) {
                      : static_cast<long>(
                            std::chrono::duration_cast<std::chrono::microseconds>(until - t).count() /
                            1000) + 1;
-      zmq::pollitem_t item{static_cast<void*>(net_), 0, ZMQ_POLLIN, 0};
+      // the socket and every channel together: a message on a channel wakes this thread itself
+      std::vector<zmq::pollitem_t> items;
+      items.push_back({static_cast<void*>(net_), 0, ZMQ_POLLIN, 0});
+      for (auto& [peer, c] : channels_) {
+        if (c.reading && c.rfd >= 0) items.push_back({nullptr, c.rfd, ZMQ_POLLIN, 0});
+        if (c.out_beg < c.out.size() && c.wfd >= 0) items.push_back({nullptr, c.wfd, ZMQ_POLLOUT, 0});
+      }
       try {
-        zmq::poll(&item, 1, std::chrono::milliseconds(wait_ms));
+        zmq::poll(items.data(), items.size(), std::chrono::milliseconds(wait_ms));
       } catch (const zmq::error_t&) {
         return Event{};  // context terminated
       }
@@ -243,6 +461,11 @@ Link::Event Link::receive(int timeout_ms) {
   // decoded on the user thread, outside the lock (the segments are the user thread's)
   Event ev;
   ev.peer = std::move(p.peer);
+  if (!p.malformed.empty()) {
+    ev.kind  = Event::Kind::Malformed;
+    ev.error = p.malformed;
+    return ev;
+  }
   if (p.frames.empty()) {
     ev.kind  = Event::Kind::PeerLost;
     ev.error = p.lost.empty() ? "lost" : p.lost;
@@ -257,6 +480,7 @@ Link::Event Link::receive(int timeout_ms) {
     size_t seg_b = 0, fr = 0;
     ev.message.bulkBytes(seg_b, fr);
     ++received_.messages;
+    if (p.channel) ++received_.channel_messages;
     received_.header_bytes += header;
     received_.frame_bytes += fr;
     received_.segment_bytes += seg_b;

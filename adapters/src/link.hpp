@@ -54,11 +54,18 @@ public:
   void attachSegments(const std::string& peer, std::shared_ptr<SegmentWriter> out,
                       std::shared_ptr<SegmentReader> in);
   void detachSegments(const std::string& peer);
+  /// From now on every message to and from `peer` but heartbeats goes through the direct
+  /// channel (docs/protocol.md §8): `read_fd` carries the peer's messages, `write_fd` ours
+  /// (both O_NONBLOCK; the Link owns and closes them). Call after the last message to `peer`
+  /// that must go by ZeroMQ (WELCOME) was sent.
+  void attachChannel(const std::string& peer, int read_fd, int write_fd);
+  bool hasChannel(const std::string& peer);
 
   /// What passed through send() and receive() (STEP/DATA and all): messages, header-frame
   /// bytes, array bytes in frames and in shared segments.
   struct Traffic {
     uint64_t messages = 0, header_bytes = 0, frame_bytes = 0, segment_bytes = 0;
+    uint64_t channel_messages = 0;  ///< of `messages`, through a direct channel
   };
   const Traffic& sent() const { return sent_; }
   const Traffic& received() const { return received_; }
@@ -78,9 +85,24 @@ private:
   /// What came off the socket before the user asked for it: a message's frames, or a peer lost.
   struct Pending {
     std::string peer;
-    std::vector<zmq::message_t> frames;  ///< empty for a lost peer
+    std::vector<zmq::message_t> frames;  ///< empty for a lost peer or malformed bytes
     std::string lost;                    ///< how the peer was lost
+    std::string malformed;               ///< what was wrong with the bytes on its channel
+    bool channel = false;                ///< came through the peer's channel
   };
+  /// A direct channel (docs/protocol.md §8), with mu_ held.
+  struct Channel {
+    int rfd = -1, wfd = -1;
+    std::vector<uint8_t> in;  ///< bytes read, [in_beg, in_end) not parsed yet
+    size_t in_beg = 0, in_end = 0;
+    std::vector<uint8_t> out;  ///< bytes not written yet, from out_beg
+    size_t out_beg = 0;
+    bool reading = true;  ///< false after EOF or malformed bytes (the stream cannot resync)
+  };
+  void readChannel(const std::string& peer, Channel& c);
+  bool writeChannel(Channel& c, const std::vector<zmq::message_t>& frames);
+  bool flushChannel(Channel& c);
+  void closeChannels(bool flush);
   void beat();  ///< the heartbeat thread
   // with mu_ held:
   void drain();                      ///< everything waiting on the socket into pending_
@@ -101,6 +123,7 @@ private:
   zmq::socket_t net_;
   std::deque<Pending> pending_;
   std::map<std::string, Clock::time_point> watched_;  ///< peer -> last heard
+  std::map<std::string, Channel> channels_;           ///< by peer
   Clock::time_point next_beat_;
   bool closed_ = false;
   std::mutex stop_mu_;  ///< the heartbeat thread's sleep

@@ -12,6 +12,7 @@
 #include <map>
 #include <optional>
 
+#include "adapters/src/channel.hpp"
 #include "adapters/src/link.hpp"
 #include "adapters/src/wire.hpp"
 #include "core/log.hpp"
@@ -108,6 +109,7 @@ struct Participant::Impl {
   std::unique_ptr<wire::Link> link;
   std::shared_ptr<wire::Segment> seg_up, seg_down;  // coupling.bulk: this rank's segments
   std::string bulk = "zmq";                          // as agreed in WELCOME
+  std::unique_ptr<wire::ChannelOffer> channel;       // the direct channel offered in HELLO (§8)
 
   // geometry
   bool has_geometry = false;
@@ -264,6 +266,32 @@ struct Participant::Impl {
     }
   }
 
+  /// The direct channel (docs/protocol.md §8): offered with the segments on an ipc:// endpoint
+  /// (the daemon is on this host) unless CELERIS_CHANNEL=off; without it everything goes by
+  /// ZeroMQ as before.
+  void createChannel() {
+    const char* env = std::getenv("CELERIS_CHANNEL");
+    const bool off  = env && (std::strcmp(env, "off") == 0 || std::strcmp(env, "0") == 0);
+    // with its segments only (§7): the pipe is for header frames, not for bulk arrays
+    if (off || endpoint.rfind("ipc://", 0) != 0 || !seg_up || !seg_down) return;
+    try {
+      channel = wire::ChannelOffer::create();
+    } catch (const CommError& e) {
+      log::info("%s: no direct channel (%s): messages go by ZeroMQ", who().c_str(), e.what());
+    }
+  }
+
+  /// WELCOME said whether the coupler opened the channel; from now on it carries everything.
+  void useChannel(const Message& welcome) {
+    auto kv = welcome.keyValues();
+    if (channel && kv["channel"] == "pipe") {
+      int r = -1, w = -1;
+      channel->take(r, w);
+      link->attachChannel("", r, w);
+    }
+    channel.reset();  // not taken: the pipes are closed (an older coupler ignores the offer)
+  }
+
   void sendHello() {
     Message m(Type::Hello);
     char host[256] = {0};
@@ -284,6 +312,9 @@ struct Participant::Impl {
       kv.push_back({"shm_up_token", seg_up->token()});
       kv.push_back({"shm_down_fd", std::to_string(seg_down->fd())});
       kv.push_back({"shm_down_token", seg_down->token()});
+    }
+    if (channel) {
+      for (auto& p : channel->helloKeys()) kv.push_back(std::move(p));
     }
     m.text = wire::keyValueText(kv);
     link->send("", std::move(m));
@@ -665,6 +696,7 @@ void Participant::initialize() {
     throw UsageError("Participant::initialize: call setSurface() with the boundary quads first");
   }
   m.createSegments();
+  m.createChannel();
   m.sendHello();
   // WELCOME or ERROR, within connect_timeout.
   const double deadline = now() + m.coupling.connect_timeout;
@@ -695,6 +727,7 @@ void Participant::initialize() {
     }
     if (ev.message.type == Type::Welcome) {
       m.useSegments(ev.message);
+      m.useChannel(ev.message);
       break;
     }
   }

@@ -11,3 +11,7 @@ endforeach()
 
 # Bulk arrays through shared memory (docs/protocol.md §7): the segment, its descriptors' checks.
 celeris_unit_test(test_wire_shm LIBS celeris_wire SOURCES test_wire_shm.cpp)
+
+# The direct channel (docs/protocol.md §8): switch-over and order, malformed bytes, a killed peer
+# seen through its channel, and the fallbacks to ZeroMQ.
+celeris_unit_test(test_link_channel LIBS celeris_wire SOURCES test_link_channel.cpp)
