@@ -76,6 +76,11 @@ def main() -> int:
                 "--rho-l", str(next(iter(scene.get("lagrange.materials").values()))["density"]),
                 "--u", args.u, "--dt", "1e-3"]
     endpoint = f"ipc://{out / 'coupler.sock'}"
+    if scene.get("coupling.transport") == "tcp":  # as the launcher does (a free loopback port)
+        import socket
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            endpoint = f"tcp://127.0.0.1:{s.getsockname()[1]}"
     cmds = {
         "coupler": [str(BUILD / "bin" / "celeris-coupler"), "--scene", scene_file, "--out",
                     str(out), "--endpoint", endpoint],
