@@ -236,16 +236,15 @@ TEST(LinkChannel, AKilledPeerIsSeenAtOnceThroughItsChannel) {
   ASSERT_EQ(mesh.kind, K::Message);
   EXPECT_EQ(mesh.message.type, Type::Mesh);
   EXPECT_EQ(router.received().channel_messages, 1u);
-  const auto t0 = Clock::now();
   kill(child, SIGKILL);
   auto ev = next(router, 5.0);
-  const double seen = std::chrono::duration<double>(Clock::now() - t0).count();
   int status = 0;
   waitpid(child, &status, 0);
   ASSERT_EQ(ev.kind, K::PeerLost);
   EXPECT_EQ(ev.peer, "euler:0");
-  EXPECT_NE(ev.error.find("channel"), std::string::npos) << ev.error;
-  EXPECT_LT(seen, 0.9);  // before the first heartbeat interval (1 s) could have noticed
+  // seen through the channel's EOF (the heartbeats' verdicts read "silent for 10.0 s" or "its
+  // connection closed"), no wall time asserted
+  EXPECT_NE(ev.error.find("its channel closed"), std::string::npos) << ev.error;
 }
 
 TEST(LinkChannel, APeerToldZmqUsesZeroMqOnly) {
