@@ -95,14 +95,21 @@ public:
       for (int d = 1; d < 3; ++d) axis = w.nn[d] > w.nn[axis] ? d : axis;
       const size_t np = static_cast<size_t>(w.nn[0] + w.nn[1] + w.nn[2]);
       planes_.resize(np * static_cast<size_t>(nt));
+      pinHints(bg, body);
+      const size_t ne = body.elems();
+      const size_t mapw = (pinMapsBytes(ne) + sizeof(double) - 1) / sizeof(double);
+      pin_formed_.resize(ne * static_cast<size_t>(nt));
+      pin_maps_.resize(mapw * static_cast<size_t>(nt));
       workers_.run([&](int t) {
         size_t i0, i1;
         splitRange(static_cast<size_t>(w.nn[axis]), t, nt, i0, i1);
+        PinCache cache{pin_hint_.data(), pin_formed_.data() + ne * t,
+                       pin_maps_.data() + mapw * t};
         interfaceVelocityNodes(bg.geom, w, axis, static_cast<long>(i0), static_cast<long>(i1),
-                               body.elems(), body.hex8.data(), body.alive.data(), body.x.data(),
+                               ne, body.hex8.data(), body.alive.data(), body.x.data(),
                                body.v.data(), body.a.data(), v_shift, bg.node_pin_weight.data(),
                                bg.node_pin_velocity.data(), bg.pin_scratch.data(),
-                               planes_.data() + np * static_cast<size_t>(t));
+                               planes_.data() + np * static_cast<size_t>(t), &cache);
       });
     }
     if (cells_) {
@@ -123,6 +130,36 @@ public:
   }
 
 private:
+  /// The pin's hints (PinCache: per window node the element it lay inside at the last step)
+  /// for this step's window and mesh: kept for the nodes of the window's old box still in it
+  /// when the window moves, dropped when the body's mesh is rebuilt (a new surface after
+  /// erosion, another element count). The kernel checks every hint it uses (index, alive, the
+  /// node inside), so this only keeps them useful.
+  void pinHints(const Background& bg, const Body& body) {
+    const Box3 nodes = bg.window.nodes();
+    const size_t nn = static_cast<size_t>(nodes.count());
+    if (body.elems() != hint_elems_ || body.faces_version != hint_faces_ ||
+        pin_hint_.size() != static_cast<size_t>(hint_box_.count())) {
+      pin_hint_.assign(nn, -1);
+      hint_box_   = nodes;
+      hint_elems_ = body.elems();
+      hint_faces_ = body.faces_version;
+      return;
+    }
+    if (nodes == hint_box_) return;
+    // the window moved: each node's hint to its index in the new box
+    long olo[3], onn[3], lo[3], nnd[3];
+    for (int d = 0; d < 3; ++d) {
+      olo[d] = hint_box_.lo[d], onn[d] = hint_box_.hi[d] - hint_box_.lo[d];
+      lo[d] = nodes.lo[d], nnd[d] = nodes.hi[d] - nodes.lo[d];
+    }
+    std::vector<int32_t>& next = hint_next_;
+    next.resize(nn);
+    shiftPinHints(olo, onn, pin_hint_.data(), lo, nnd, next.data());
+    pin_hint_.swap(next);
+    hint_box_ = nodes;
+  }
+
   /// Sample the body once per state, deposit once per state and window.
   void deposit(Background& bg, const Body& body, MethodStats& stats) {
     if (body.version != sampled_) {
@@ -317,6 +354,14 @@ private:
   std::vector<double> x_, w_, v_, a_, rho_, sig_, ext_, vs_;
   std::vector<SampleBox> box_;  ///< the samples' boxes on the grid (quadrature: cell)
   std::vector<int64_t> elem_;
+  // pin's hints between steps (pinHints()): per node of the window box hint_box_, for the mesh
+  // with hint_elems_ elements and surface version hint_faces_
+  std::vector<int32_t> pin_hint_, hint_next_;
+  std::vector<uint8_t> pin_formed_;  ///< per thread, the kernel's scratch (PinCache)
+  std::vector<double> pin_maps_;
+  Box3 hint_box_;
+  size_t hint_elems_ = 0;
+  long hint_faces_   = -1;
 };
 
 }  // namespace

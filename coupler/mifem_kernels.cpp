@@ -1545,7 +1545,10 @@ struct HexInverse {
 struct ElementMaps {
   TrilinearPoly XP, VP;
   HexInverse inv;
-  void form(const int64_t* he, const double* x, const double* v,
+  // out of line: once per element and call, and one copy of the code for the search and the
+  // cached path (inlined into the latter, GCC 12 emitted a register vmovq that valgrind cannot
+  // decode)
+  [[gnu::noinline]] void form(const int64_t* he, const double* x, const double* v,
                               const double* a, double v_shift) noexcept {
     V4 X[8], VV[8];
     for (int c = 0; c < 8; ++c) {
@@ -1557,6 +1560,19 @@ struct ElementMaps {
     XP.set(X);
     inv.set(XP);
     VP.set(VV);
+  }
+  /// Node xn in this element: its natural coordinates clamped into the element, [-1, 1] per
+  /// lane (xi), and the squared distance to that point, 0 on the surface within the snap (dd);
+  /// false where the inverse fails (another element is nearer). The search and the cached
+  /// path of interfaceVelocityNodes() both locate by it (the same bits).
+  [[gnu::always_inline]] bool clampedPoint(V4 xn, double snap2, V4& xi, double& dd) const noexcept {
+    if (!inv.ok || !inv.solve(XP, xn, xi)) return false;
+    const V4 one = {1, 1, 1, 1};
+    xi = xi > one ? one : xi, xi = xi < -one ? -one : xi;
+    const V4 dx = XP.at(xi[0], xi[1], xi[2]) - xn;
+    dd = dot3(dx, dx);
+    if (dd <= snap2) dd = 0;
+    return true;
   }
 };
 }  // namespace
@@ -1571,11 +1587,33 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
                          target, scratch, room ? weight : nullptr);
 }
 
+size_t pinMapsBytes(size_t n_elem) noexcept {
+  return n_elem * sizeof(ElementMaps) + alignof(ElementMaps);
+}
+
+void shiftPinHints(const long old_lo[3], const long old_nn[3], const int32_t* old_hint,
+                   const long lo[3], const long nn[3], int32_t* hint) noexcept {
+  std::fill(hint, hint + nn[0] * nn[1] * nn[2], -1);
+  long b0[3], b1[3];  // the global nodes of both boxes
+  for (int d = 0; d < 3; ++d) {
+    b0[d] = std::max(lo[d], old_lo[d]), b1[d] = std::min(lo[d] + nn[d], old_lo[d] + old_nn[d]);
+    if (b1[d] <= b0[d]) return;
+  }
+  for (long k = b0[2]; k < b1[2]; ++k) {
+    for (long j = b0[1]; j < b1[1]; ++j) {
+      const long o =
+          (b0[0] - old_lo[0]) + old_nn[0] * ((j - old_lo[1]) + old_nn[1] * (k - old_lo[2]));
+      const long n = (b0[0] - lo[0]) + nn[0] * ((j - lo[1]) + nn[1] * (k - lo[2]));
+      std::copy(old_hint + o, old_hint + o + (b1[0] - b0[0]), hint + n);
+    }
+  }
+}
+
 void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, long n_lo,
                             long n_hi, size_t n_elem, const int64_t* hex8, const uint8_t* alive,
                             const double* x, const double* v, const double* a, double v_shift,
                             double* weight, double* target, double* scratch,
-                            double* planes) noexcept {
+                            double* planes, PinCache* cache) noexcept {
   const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
   const long ny = w.nn[0], nz = w.nn[0] * w.nn[1];
   const double hmin  = std::fmin(g.h[0], std::fmin(g.h[1], g.h[2]));
@@ -1622,6 +1660,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   }
   long pending = 0;  // nodes to locate
   forNodes([&](long n) { pending += scratch[n] > 0; });
+  ElementMaps el{};  // the current element's (formed when a node needs it)
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
   //    element's box first (most are inside it: located once), then the boxes grown by delta
@@ -1636,7 +1675,6 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   double* plane[3] = {nullptr, nullptr, nullptr};
   const V4 glower = {g.lower[0], g.lower[1], g.lower[2], 0.0};
   const V4 gh     = {g.h[0], g.h[1], g.h[2], 1.0};
-  const V4 one    = {1, 1, 1, 1};
   // the node range of this call (global indices; lane 3 a range [0, 0] that is never empty)
   const V4 nmin = {double(w.lo[0] + nlo[0]), double(w.lo[1] + nlo[1]), double(w.lo[2] + nlo[2]),
                    0.0};
@@ -1652,13 +1690,57 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
                       plane[2][static_cast<long>(l[2])], 0.0};
     return anyLane3(first > r1 - wlo);
   };
+  // 1b. temporal coherence (PinCache): a node with a hint (the alive element it lay inside at
+  //     the last call) is tried there first, in node order, each hinted element's polynomials
+  //     and inverse formed once per call (cache->maps); a node still inside it (the search's
+  //     rule: clamped point within the snap) is done, the others (moved out, outside the body
+  //     now, a hint to a dead element or past the mesh) are left to the search
+  if (cache && pending > 0) {
+    int32_t* hint = cache->elem;
+    uint8_t* made = cache->formed;
+    std::fill(made, made + n_elem, 0);
+    ElementMaps* maps = reinterpret_cast<ElementMaps*>(
+        (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+        ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
+    for (long k = nlo[2]; k < nhi[2]; ++k) {
+      const long gk = w.lo[2] + k;
+      for (long j = nlo[1]; j < nhi[1]; ++j) {
+        const long gj = w.lo[1] + j, row = ny * j + nz * k;
+        for (long i = nlo[0]; i < nhi[0]; ++i) {
+          const long n = row + i;
+          const int32_t e = hint[n];
+          if (e < 0 || !(scratch[n] > 0) || static_cast<size_t>(e) >= n_elem ||
+              (alive && !alive[e])) {
+            continue;
+          }
+          ElementMaps& m = maps[e];
+          if (!made[e]) {
+            m.form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+            made[e] = 1;
+          }
+          const long gi = w.lo[0] + i;
+          const V4 xn = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
+                         g.lower[2] + gk * g.h[2], 0.0};
+          V4 xi;
+          double dd;
+          if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
+            scratch[n] = 0;
+            --pending;
+            ++cache->hits;
+            const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
+            for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+          }
+        }
+      }
+    }
+  }
   V4 elo = {0, 0, 0, 0}, ehi = {0, 0, 0, 0};  // the largest box extents around corner 0
-  ElementMaps el{};  // the current element's (formed when a node needs it)
-  const TrilinearPoly &XP = el.XP, &VP = el.VP;
-  const HexInverse& inv = el.inv;
+  const TrilinearPoly& VP = el.VP;
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
-    if (pass == 1 && planes) {
+    // the planes of the nodes still to locate: for the second pass, and for the first after the
+    // cache (most nodes located already)
+    if (planes && (pass == 1 || cache)) {
       plane[0] = planes, plane[1] = planes + w.nn[0], plane[2] = planes + w.nn[0] + w.nn[1];
       std::fill(planes, planes + w.nn[0] + w.nn[1] + w.nn[2], 0.0);
       for (long k = nlo[2]; k < nhi[2]; ++k)
@@ -1750,19 +1832,15 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
               el.form(hc, x, v, a, v_shift);
               formed = true;
             }
+            // clamped into the element, the distance to its point there, the body's velocity
             V4 xi;
-            if (!inv.ok || !inv.solve(XP, xn, xi)) continue;  // another element is nearer
-            // clamped into the element, [-1, 1] per lane
-            xi = xi > one ? one : xi, xi = xi < -one ? -one : xi;
-            const double r = xi[0], s = xi[1], t = xi[2];
-            // the element's point and the body's velocity there (the same trilinear map)
-            const V4 dx = XP.at(r, s, t) - xn;
-            double dd = dot3(dx, dx);
-            if (dd <= snap2) dd = 0;
+            double dd;
+            if (!el.clampedPoint(xn, snap2, xi, dd)) continue;  // another element is nearer
             if (dd < best) {
               scratch[n] = dd;
               if (dd == 0) --pending;
-              const V4 vc = VP.at(r, s, t);
+              if (cache) cache->elem[n] = static_cast<int32_t>(e);
+              const V4 vc = VP.at(xi[0], xi[1], xi[2]);
               for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
             }
           }
@@ -1777,6 +1855,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
   forNodes([&](long n) {
     const double dist2 = scratch[n];
+    if (cache && dist2 != 0) cache->elem[n] = -1;  // the hint: only a node inside an element
     if (dist2 < 0) return;
     if (!std::isfinite(dist2)) {  // in no element's reach
       for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;

@@ -258,15 +258,41 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
                        const uint8_t* alive, const double* x, const double* v, const double* a,
                        double v_shift, double* weight, double* target, double* scratch) noexcept;
 
+/// The pin's memory between calls (coupling.interface_velocity: pin; temporal coherence): per
+/// window node the element it was found inside at the last call. A hint only: every call tries
+/// each node to locate in its hinted element first (its polynomials and inverse formed once per
+/// call, into `maps`) and keeps the result when the node is still inside it by the search's own
+/// rule (the same inverse, clamp and snap; a hint to a dead element or past the mesh is not
+/// used); the other nodes are searched as without the cache. On return each node of the call
+/// hints the element it lies inside, -1 for none. `elem` is shared by the calls on disjoint
+/// node ranges (each writes its own nodes only); `formed` and `maps` are each call's own.
+struct PinCache {
+  int32_t* elem   = nullptr;  ///< (window nodes) in/out; -1: no hint
+  uint8_t* formed = nullptr;  ///< scratch, n_elem bytes
+  void* maps      = nullptr;  ///< scratch, pinMapsBytes(n_elem) bytes
+  long hits       = 0;        ///< out: the call's nodes located in their hinted element
+};
+
+/// Bytes of PinCache::maps for a body of n_elem elements.
+size_t pinMapsBytes(size_t n_elem) noexcept;
+
+/// The hints of a window box's nodes (global nodes [old_lo, old_lo + old_nn), x fastest) moved
+/// to another box's (lo, nn): the same global node keeps its hint, the new nodes get none (-1).
+void shiftPinHints(const long old_lo[3], const long old_nn[3], const int32_t* old_hint,
+                   const long lo[3], const long nn[3], int32_t* hint) noexcept;
+
 /// interfaceVelocity() for the window nodes whose local index along `axis` lies in
 /// [n_lo, n_hi) (the others are not touched), so that calls on disjoint ranges run
 /// concurrently: each node gets the same values as from interfaceVelocity(). `planes`
 /// (nn[0] + nn[1] + nn[2] doubles of scratch per call, may be null) lets the second pass skip
-/// the elements near no node still to locate.
+/// the elements near no node still to locate (and, with a `cache`, the first pass as well).
+/// With a `cache` (PinCache) a node inside its hinted element gets that element's values (the
+/// same bits as the search's when that is the element the search finds first: two elements
+/// share the node only on a common face, where their values agree to round-off).
 void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, long n_lo,
                             long n_hi, size_t n_elem, const int64_t* hex8, const uint8_t* alive,
                             const double* x, const double* v, const double* a, double v_shift,
                             double* weight, double* target, double* scratch,
-                            double* planes) noexcept;
+                            double* planes, PinCache* cache = nullptr) noexcept;
 
 }  // namespace celeris::coupler

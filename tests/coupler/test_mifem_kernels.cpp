@@ -1348,3 +1348,312 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
     EXPECT_GT(substituted, 0);
   }
 }
+
+// --- pin's hints between steps (PinCache: temporal coherence) ------------------------------------
+
+namespace {
+/// The indicator of body (m, alive) with the stress-free k = 2 samples, deposited into `w`.
+void depositInto(const GridGeom& g, WindowView& w, const BoxMesh& m, const uint8_t* alive,
+                 const std::vector<double>& v, const std::vector<double>& a) {
+  const std::vector<double> es(6 * m.elems(), 0), rho(m.elems(), 2700);
+  Samples s;
+  s.resize(8 * m.elems());
+  KernelCounts c;
+  s.n = sampleBody(m.elems(), m.hex.data(), alive, m.x.data(), v.data(), a.data(), es.data(),
+                   rho.data(), 2, 0.0, s.x.data(), s.w.data(), s.v.data(), s.a.data(),
+                   s.rho.data(), s.sig.data(), s.elem.data(), c, s.ext.data());
+  depositBody(g, w, s.n, s.x.data(), s.w.data(), s.v.data(), s.a.data(), s.rho.data(),
+              s.sig.data(), s.ext.data(), c);
+}
+
+/// interfaceVelocityNodes() over the window in `parts` ranges along `axis` (run concurrently),
+/// with the hints `hint` (null: without them); returns the nodes located by their hint.
+long pinParts(Workers& pool, int parts, int axis, const GridGeom& g, const WindowView& w,
+              const BoxMesh& m, const uint8_t* alive, const std::vector<double>& v,
+              const std::vector<double>& a, double vs, std::vector<double>& wgt,
+              std::vector<double>& tgt, int32_t* hint) {
+  const long nn = w.nodes(), np = w.nn[0] + w.nn[1] + w.nn[2];
+  wgt.assign(nn, 7.0), tgt.assign(3 * nn, 7.0);
+  std::vector<double> scratch(nn, 7.0), planes(parts * np, 7.0);
+  std::vector<PinCache> cache(parts);
+  std::vector<uint8_t> formed(parts * m.elems(), 7);
+  const size_t mapw = pinMapsBytes(m.elems()) / sizeof(double) + 1;
+  std::vector<double> maps(parts * mapw, 7.0);
+  const long n = w.nn[axis];
+  pool.run([&](int t) {
+    if (t >= parts) return;
+    cache[t] = PinCache{hint, formed.data() + t * m.elems(), maps.data() + t * mapw};
+    interfaceVelocityNodes(g, w, axis, n * t / parts, n * (t + 1) / parts, m.elems(),
+                           m.hex.data(), alive, m.x.data(), v.data(), a.data(), vs, wgt.data(),
+                           tgt.data(), scratch.data(), planes.data() + t * np,
+                           hint ? &cache[t] : nullptr);
+  });
+  long hits = 0;
+  for (const auto& c : cache) hits += c.hits;
+  return hits;
+}
+
+double maxAbsDiff(const std::vector<double>& a, const std::vector<double>& b, long* differ) {
+  double d = 0;
+  *differ = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    d = std::max(d, std::abs(a[i] - b[i]));
+    *differ += a[i] != b[i];
+  }
+  return d;
+}
+}  // namespace
+
+TEST(MifemKernels, PinHintsFollowAMovingDeformingBodyAsTheSearchDoes) {
+  // A body translated, rotated and stretched (an affine motion, so each node's element and
+  // natural coordinates are known exactly), jumping 1.5 elements at step 25 (every hint stale),
+  // with every 7th element deleted from step 20, warped (no parallelepipeds) from step 30 and
+  // the window shifted at step 40; the velocity an affine field of the current position. Every
+  // step: the kernel with the hints carried over (serial, and in three parts along a direction:
+  // the same bits and hints), against the kernel without them, and while the motion is affine,
+  // against the exact location: a node strictly inside an alive element has weight 1 and the
+  // field's value at the node, a node outside every alive element a weight below 1.
+  const GridGeom g = grid();
+  const double lo[3] = {-0.43, -0.31, -0.22}, hi[3] = {0.37, 0.29, 0.24};
+  const BoxMesh ref(lo, hi, 6, 5, 4);
+  const long ne[3] = {6, 5, 4};
+  const double X0[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+  const double A[3][3] = {{1.5, -2.0, 0.4}, {0.7, -1.1, 2.2}, {-0.3, 0.9, 1.3}};
+  const double b[3] = {-3.0, 6.0, 1.5}, acc[3] = {-2e2, 4e2, 1e3}, vs = 2e-4;
+  BoxMesh m = ref;
+  std::vector<uint8_t> alive(m.elems(), 1);
+  Workers pool(3);
+  const long wlo0[3] = {1, 1, 0}, whi0[3] = {19, 15, 12}, wlo1[3] = {2, 0, 0}, whi1[3] = {20, 14, 12};
+  std::vector<int32_t> hint1, hint3;  // serial, three parts
+  long hits_total = 0, inside_total = 0, n_exact = 0, n_outside = 0, n_differ = 0;
+  double worst_exact = 0, worst_w = 0, worst_t = 0;
+  long hits_at[50] = {}, inside_at[50] = {};
+  for (int s = 0; s < 50; ++s) {
+    const double t = s;
+    // the motion x = X0 + c + M (X - X0) (+ the warp from step 30)
+    const double th = 0.006 * t, ph = 0.002 * t;
+    const double Rz[3][3] = {{std::cos(th), -std::sin(th), 0}, {std::sin(th), std::cos(th), 0}, {0, 0, 1}};
+    const double Rx[3][3] = {{1, 0, 0}, {0, std::cos(ph), -std::sin(ph)}, {0, std::sin(ph), std::cos(ph)}};
+    const double F[3][3] = {{1 + 0.05 * std::sin(0.1 * t), 0.02 * std::sin(0.05 * t), 0},
+                            {0, 1 - 0.03 * std::sin(0.07 * t), 0}, {0, 0, 1}};
+    double RF[3][3] = {}, M[3][3] = {};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        for (int k = 0; k < 3; ++k) RF[i][j] += Rx[i][k] * F[k][j];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        for (int k = 0; k < 3; ++k) M[i][j] += Rz[i][k] * RF[k][j];
+    const double c[3] = {0.02 + 0.004 * t + (s >= 25 ? 0.2 : 0.0), -0.01 + 0.002 * t, 0.001 * t};
+    const double warp = s >= 30 ? 0.03 * (s - 29) / 20.0 : 0.0;
+    for (size_t i = 0; i < m.nodes(); ++i) {
+      const double* X = &ref.x[3 * i];
+      const double d[3] = {X[0] - X0[0], X[1] - X0[1], X[2] - X0[2]};
+      for (int k = 0; k < 3; ++k) {
+        m.x[3 * i + k] = X0[k] + c[k] + M[k][0] * d[0] + M[k][1] * d[1] + M[k][2] * d[2];
+      }
+      m.x[3 * i] += warp * 3 * d[1] * d[1], m.x[3 * i + 1] += warp * 2 * d[0] * d[2];
+      m.x[3 * i + 2] += warp * 2.5 * d[0] * d[0];
+    }
+    if (s == 20) {
+      for (size_t e = 3; e < m.elems(); e += 7) alive[e] = 0;
+    }
+    std::vector<double> v, a;
+    affineVelocity(m, A, b, acc, v, a);
+    const bool moved = s >= 40;
+    SubWin sw(moved ? wlo1 : wlo0, moved ? whi1 : whi0);
+    WindowView& w = sw.w;
+    depositInto(g, w, m, alive.data(), v, a);
+    const long nn = w.nodes();
+    if (s == 0) {
+      hint1.assign(nn, -1), hint3.assign(nn, -1);
+    } else if (s == 40) {  // the window moved by (+1, -1, 0) cells: the hints with it
+      const long onn[3] = {whi0[0] - wlo0[0] + 1, whi0[1] - wlo0[1] + 1, whi0[2] - wlo0[2] + 1};
+      for (std::vector<int32_t>* h : {&hint1, &hint3}) {
+        std::vector<int32_t> next(nn, 7);
+        shiftPinHints(wlo0, onn, h->data(), w.lo, w.nn, next.data());
+        h->swap(next);
+      }
+    }
+    std::vector<double> w0, t0, w1, t1, w3, t3;
+    pinParts(pool, 1, 0, g, w, m, alive.data(), v, a, vs, w0, t0, nullptr);
+    const long hits = pinParts(pool, 1, 0, g, w, m, alive.data(), v, a, vs, w1, t1, hint1.data());
+    const long hits3 = pinParts(pool, 3, s % 3, g, w, m, alive.data(), v, a, vs, w3, t3,
+                                hint3.data());
+    ASSERT_TRUE(sameBits(w1, w3) && sameBits(t1, t3)) << "step " << s;
+    ASSERT_EQ(hint1, hint3) << "step " << s;
+    EXPECT_EQ(hits, hits3);
+    long dw_n, dt_n;
+    worst_w = std::max(worst_w, maxAbsDiff(w1, w0, &dw_n));
+    worst_t = std::max(worst_t, maxAbsDiff(t1, t0, &dt_n));
+    n_differ += dw_n + dt_n;
+    long inside = 0;
+    for (long n = 0; n < nn; ++n) {
+      inside += w1[n] == 1.0;
+      // a hint only for a node inside its alive element
+      if (hint1[n] >= 0) {
+        EXPECT_TRUE(w1[n] == 1.0 && alive[hint1[n]]) << "step " << s << " node " << n;
+      }
+    }
+    hits_at[s] = hits, inside_at[s] = inside;
+    hits_total += hits, inside_total += inside;
+    if (warp != 0) continue;
+    // the exact location: X = X0 + M^-1 (x - X0 - c)
+    const double det = M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) -
+                       M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+                       M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+    double Mi[3][3];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        const int i1 = (j + 1) % 3, i2 = (j + 2) % 3, j1 = (i + 1) % 3, j2 = (i + 2) % 3;
+        Mi[i][j] = (M[i1][j1] * M[i2][j2] - M[i1][j2] * M[i2][j1]) / det;
+      }
+    for (long n = 0; n < nn; ++n) {
+      const long li = n % w.nn[0], lj = (n / w.nn[0]) % w.nn[1], lk = n / (w.nn[0] * w.nn[1]);
+      const double xn[3] = {g.lower[0] + (w.lo[0] + li) * g.h[0],
+                            g.lower[1] + (w.lo[1] + lj) * g.h[1],
+                            g.lower[2] + (w.lo[2] + lk) * g.h[2]};
+      const double r[3] = {xn[0] - X0[0] - c[0], xn[1] - X0[1] - c[1], xn[2] - X0[2] - c[2]};
+      double X[3];
+      for (int k = 0; k < 3; ++k) X[k] = X0[k] + Mi[k][0] * r[0] + Mi[k][1] * r[1] + Mi[k][2] * r[2];
+      // the alive elements whose closure (grown by 1e-9) holds X, and whether X is 1e-9 inside one
+      bool near_alive = false, strictly = false;
+      long cell[3][2];
+      for (int d = 0; d < 3; ++d) {
+        const double u = (X[d] - lo[d]) / (hi[d] - lo[d]) * ne[d];
+        cell[d][0] = static_cast<long>(std::floor(u - 1e-8)), cell[d][1] = static_cast<long>(std::floor(u + 1e-8));
+      }
+      for (long ek = cell[2][0]; ek <= cell[2][1]; ++ek)
+        for (long ej = cell[1][0]; ej <= cell[1][1]; ++ej)
+          for (long ei = cell[0][0]; ei <= cell[0][1]; ++ei) {
+            if (ei < 0 || ej < 0 || ek < 0 || ei >= ne[0] || ej >= ne[1] || ek >= ne[2]) continue;
+            if (!alive[ei + ne[0] * (ej + ne[1] * ek)]) continue;
+            near_alive = true;
+            strictly = strictly || (cell[0][0] == cell[0][1] && cell[1][0] == cell[1][1] &&
+                                    cell[2][0] == cell[2][1]);
+          }
+      if (strictly) {
+        ++n_exact;
+        EXPECT_EQ(w1[n], 1.0) << "step " << s << " node " << n << " inside an alive element";
+        for (int d = 0; d < 3; ++d) {
+          const double e = b[d] + A[d][0] * xn[0] + A[d][1] * xn[1] + A[d][2] * xn[2] + vs * acc[d];
+          worst_exact = std::max(worst_exact, std::abs(t1[3 * n + d] - e));
+        }
+      } else if (!near_alive && w1[n] != 0.0) {
+        ++n_outside;
+        EXPECT_LT(w1[n], 1.0) << "step " << s << " node " << n << " outside every alive element";
+      }
+    }
+  }
+  std::printf("pin hints over 50 steps: %ld of %ld nodes of weight 1 located by their hint (step "
+              "20, deletion: %ld of %ld; 25, jump: %ld of %ld; 40, window shift: %ld of %ld); "
+              "against the search: weights within %.2e, targets within %.2e m/s (%ld values "
+              "differ); exact location: %ld nodes inside, target error %.2e m/s, %ld outside\n",
+              hits_total, inside_total, hits_at[20], inside_at[20], hits_at[25], inside_at[25],
+              hits_at[40], inside_at[40], worst_w, worst_t, n_differ, n_exact, worst_exact,
+              n_outside);
+  EXPECT_GT(n_exact, 2000);
+  EXPECT_GT(n_outside, 100);
+  EXPECT_LT(worst_exact, 1e-12);
+  EXPECT_LT(worst_w, 1e-12);
+  EXPECT_LT(worst_t, 1e-12);
+  // the hints are used: most nodes every ordinary step, few after the jump
+  EXPECT_GT(hits_total, 8 * inside_total / 10);
+  EXPECT_LT(hits_at[25], inside_at[25] / 2);
+  EXPECT_GT(hits_at[40], 8 * inside_at[40] / 10);
+  EXPECT_GT(hits_at[21], 8 * inside_at[21] / 10);
+}
+
+TEST(MifemKernels, PinHintsAreCheckedBeforeUse) {
+  // hints that are wrong in every way (another element, a dead one, an index past the mesh,
+  // negative): each node must still get the search's values, bitwise (no node lies on a face
+  // shared by two elements here), and only the nodes inside an alive element keep a hint, the
+  // one the search found; a node on such a shared face hinted to the later of its two elements
+  // keeps that one (the values agree to round-off)
+  const GridGeom g = grid();
+  const double lo[3] = {-0.43, -0.31, -0.22}, hi[3] = {0.37, 0.29, 0.24};
+  const BoxMesh m(lo, hi, 6, 5, 4, 0.2, 5);
+  std::vector<uint8_t> alive(m.elems(), 1);
+  for (size_t e = 2; e < m.elems(); e += 5) alive[e] = 0;
+  const double A[3][3] = {{1.5, -2.0, 0.4}, {0.7, -1.1, 2.2}, {-0.3, 0.9, 1.3}};
+  const double b[3] = {-3.0, 6.0, 1.5}, acc[3] = {-2e2, 4e2, 1e3};
+  std::vector<double> v, a;
+  affineVelocity(m, A, b, acc, v, a);
+  Workers pool(2);
+  const long wlo[3] = {0, 0, 0}, whi[3] = {20, 16, 12};
+  SubWin sw(wlo, whi);
+  depositInto(g, sw.w, m, alive.data(), v, a);
+  const long nn = sw.w.nodes();
+  std::vector<double> w0, t0, w1, t1;
+  std::vector<int32_t> found(nn, -1);
+  const long first = pinParts(pool, 2, 1, g, sw.w, m, alive.data(), v, a, 1e-4, w0, t0, found.data());
+  EXPECT_EQ(first, 0);
+  std::mt19937 rng(3);
+  const int32_t E = static_cast<int32_t>(m.elems());
+  long dead_hints = 0, n_hinted = 0;
+  for (int kind = 0; kind < 4; ++kind) {
+    std::vector<int32_t> hint(nn);
+    for (long n = 0; n < nn; ++n) {
+      const int32_t r = static_cast<int32_t>(rng() % m.elems());
+      hint[n] = kind == 0 ? (found[n] >= 0 ? (found[n] + 1) % E : r)
+              : kind == 1 ? r
+              : kind == 2 ? E + r
+              : -2 - r;
+      if (kind == 1 && !alive[r]) ++dead_hints;
+    }
+    if (kind == 1) {  // a dead element for every hinted node of its
+      for (long n = 0; n < nn; ++n) {
+        if (found[n] >= 0 && !alive[(found[n] + 5) % E]) hint[n] = (found[n] + 5) % E;
+      }
+    }
+    const long hits = pinParts(pool, 2, kind % 3, g, sw.w, m, alive.data(), v, a, 1e-4, w1, t1,
+                               hint.data());
+    EXPECT_TRUE(sameBits(w0, w1) && sameBits(t0, t1)) << "kind " << kind;
+    EXPECT_EQ(hint, found) << "kind " << kind;
+    if (kind > 1) {
+      EXPECT_EQ(hits, 0) << "kind " << kind;
+    }
+  }
+  for (long n = 0; n < nn; ++n) n_hinted += found[n] >= 0;
+  EXPECT_GT(n_hinted, 150);
+  EXPECT_GT(dead_hints, 100);
+  // the right hints: every node inside located by its hint, the same bits
+  std::vector<int32_t> hint = found;
+  const long hits = pinParts(pool, 2, 2, g, sw.w, m, alive.data(), v, a, 1e-4, w1, t1, hint.data());
+  EXPECT_EQ(hits, n_hinted);
+  EXPECT_TRUE(sameBits(w0, w1) && sameBits(t0, t1));
+  EXPECT_EQ(hint, found);
+
+  // nodes on shared faces: a box body whose faces lie on grid planes (0.1 cells), hinted by the
+  // search over the elements in reverse order (the later element of two)
+  const double lo2[3] = {-0.4, -0.3, -0.2}, hi2[3] = {0.4, 0.3, 0.2};
+  const BoxMesh box(lo2, hi2, 4, 3, 2);
+  BoxMesh rev = box;
+  const size_t E2 = box.elems();
+  for (size_t e = 0; e < E2; ++e) std::copy_n(&box.hex[8 * (E2 - 1 - e)], 8, &rev.hex[8 * e]);
+  std::vector<double> v2, a2;
+  affineVelocity(box, A, b, acc, v2, a2);
+  SubWin s2(wlo, whi);
+  depositInto(g, s2.w, box, nullptr, v2, a2);
+  const long n2 = s2.w.nodes();
+  std::vector<double> wr, tr, wf, tf, wh, th;
+  std::vector<int32_t> hr(n2, -1), hf(n2, -1);
+  pinParts(pool, 1, 0, g, s2.w, rev, nullptr, v2, a2, 1e-4, wr, tr, hr.data());
+  pinParts(pool, 1, 0, g, s2.w, box, nullptr, v2, a2, 1e-4, wf, tf, hf.data());
+  long later = 0;
+  for (long n = 0; n < n2; ++n) {
+    if (hr[n] >= 0) hr[n] = static_cast<int32_t>(E2 - 1 - hr[n]);
+    later += hr[n] != hf[n];
+  }
+  const std::vector<int32_t> hr0 = hr;
+  const long hits2 = pinParts(pool, 1, 0, g, s2.w, box, nullptr, v2, a2, 1e-4, wh, th, hr.data());
+  EXPECT_EQ(hr, hr0) << "every hint kept";
+  long dw_n, dt_n;
+  const double dw = maxAbsDiff(wh, wf, &dw_n), dt = maxAbsDiff(th, tf, &dt_n);
+  std::printf("hints checked: %ld nodes inside; on shared faces, %ld nodes hinted to the later "
+              "element: weights within %.2e, targets within %.2e m/s of the search's (%ld "
+              "values differ)\n", n_hinted, later, dw, dt, dt_n);
+  EXPECT_GT(later, 50);
+  EXPECT_EQ(hits2, std::count_if(hf.begin(), hf.end(), [](int32_t e) { return e >= 0; }));
+  EXPECT_EQ(dw, 0.0);
+  EXPECT_LT(dt, 1e-13);
+}
