@@ -1706,11 +1706,11 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       const long gk = w.lo[2] + k;
       for (long j = nlo[1]; j < nhi[1]; ++j) {
         const long gj = w.lo[1] + j, row = ny * j + nz * k;
+        const double yn = g.lower[1] + gj * g.h[1], zn = g.lower[2] + gk * g.h[2];
         for (long i = nlo[0]; i < nhi[0]; ++i) {
           const long n = row + i;
-          const int32_t e = hint[n];
-          if (e < 0 || !(scratch[n] > 0) || static_cast<size_t>(e) >= n_elem ||
-              (alive && !alive[e])) {
+          const int32_t e = hint[n];  // negative: past the mesh as unsigned
+          if (static_cast<uint32_t>(e) >= n_elem || !(scratch[n] > 0) || (alive && !alive[e])) {
             continue;
           }
           ElementMaps& m = maps[e];
@@ -1719,8 +1719,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             made[e] = 1;
           }
           const long gi = w.lo[0] + i;
-          const V4 xn = {g.lower[0] + gi * g.h[0], g.lower[1] + gj * g.h[1],
-                         g.lower[2] + gk * g.h[2], 0.0};
+          const V4 xn = {g.lower[0] + gi * g.h[0], yn, zn, 0.0};
           V4 xi;
           double dd;
           if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
@@ -1855,7 +1854,11 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
   forNodes([&](long n) {
     const double dist2 = scratch[n];
-    if (cache && dist2 != 0) cache->elem[n] = -1;  // the hint: only a node inside an element
+    if (dist2 == 0) {  // on or inside the surface: 1 - smoothstep01(0), exactly
+      weight[n] = 1.0;
+      return;
+    }
+    if (cache) cache->elem[n] = -1;  // the hint: only a node inside an element
     if (dist2 < 0) return;
     if (!std::isfinite(dist2)) {  // in no element's reach
       for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
