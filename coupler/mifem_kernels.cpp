@@ -1378,7 +1378,8 @@ struct TrilinearPoly {
   V4 c[8];
   TrilinearPoly() = default;
   explicit TrilinearPoly(const V4* F) { set(F); }
-  void set(const V4* F) {
+  /// `detect`: whether to set `affine` (only the position's map needs it)
+  void set(const V4* F, bool detect = true) {
     // sums and differences along r, then s, then t (corners 0 1 2 3 counter-clockwise)
     const V4 p0 = F[0] + F[1], m0 = F[1] - F[0], p1 = F[3] + F[2], m1 = F[2] - F[3];
     const V4 p2 = F[4] + F[5], m2 = F[5] - F[4], p3 = F[7] + F[6], m3 = F[6] - F[7];
@@ -1393,6 +1394,7 @@ struct TrilinearPoly {
     c[5] = 0.125 * (a3 - a1);  // st
     c[6] = 0.125 * (b2 - b0);  // rt
     c[7] = 0.125 * (b3 - b1);  // rst
+    if (!detect) return;
     const V4 z = {0, 0, 0, 0};
     const auto nonlinear = (c[4] != z) | (c[5] != z) | (c[6] != z) | (c[7] != z);
     affine = !(nonlinear[0] | nonlinear[1] | nonlinear[2]);
@@ -1495,11 +1497,13 @@ struct HexInverse {
     k0 = V4{bc[0], ca[0], ab[0], 0.0};
     k1 = V4{bc[1], ca[1], ab[1], 0.0};
     k2 = V4{bc[2], ca[2], ab[2], 0.0};
+    chord = X.affine;
+    if (chord) return;  // the first step solves it: g is not used
     for (int m = 0; m < 4; ++m) g[m] = adj(c[4 + m]) * (-inv);
     // the chord's rate on |xi| <= 1 is at most the largest lane of 2 (|g4| + |g5| + |g6|) +
     // 3 |g7|; above 0.05 Newton takes fewer operations
     const V4 rate = 2.0 * (abs4(g[0]) + abs4(g[1]) + abs4(g[2])) + 3.0 * abs4(g[3]);
-    chord = X.affine || (rate[0] < 0.05 && rate[1] < 0.05 && rate[2] < 0.05);
+    chord = rate[0] < 0.05 && rate[1] < 0.05 && rate[2] < 0.05;
   }
   V4 adj(V4 f) const { return f[0] * k0 + f[1] * k1 + f[2] * k2; }
   /// The chord iteration for xn (lane 3 0): 1 converged, -1 where inverseMap() fails as well
@@ -1559,7 +1563,7 @@ struct ElementMaps {
     }
     XP.set(X);
     inv.set(XP);
-    VP.set(VV);
+    VP.set(VV, false);
   }
   /// Node xn in this element: its natural coordinates clamped into the element, [-1, 1] per
   /// lane (xi), and the squared distance to that point, 0 on the surface within the snap (dd);
