@@ -1687,7 +1687,23 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   // whether the node planes [r0, r1] (global) miss every plane with a node to locate in some
   // direction (second pass, with `planes`)
   const V4 wlo = {double(w.lo[0]), double(w.lo[1]), double(w.lo[2]), 0.0};
+  // with the cache's `pending` table: whether the node box [r0, r1] (global, within this call's
+  // range) holds no node to locate, exactly (a summed-volume table of the pending nodes over the
+  // call's node box, (m0 + 1) (m1 + 1) (m2 + 1) entries with a zero first row, column and plane)
+  int32_t* sum = nullptr;
+  const long m0 = nhi[0] - nlo[0] + 1, m01 = m0 * (nhi[1] - nlo[1] + 1);
+  const V4 first_node = {double(w.lo[0] + nlo[0]), double(w.lo[1] + nlo[1]),
+                         double(w.lo[2] + nlo[2]), 0.0};
   auto planesMissed = [&](V4 r0, V4 r1) {
+    if (sum) {
+      const V4 a = r0 - first_node, b = r1 - first_node + 1.0;  // table corners (integers)
+      const long a0 = static_cast<long>(a[0]), b0 = static_cast<long>(b[0]);
+      const long a1 = m0 * static_cast<long>(a[1]), b1 = m0 * static_cast<long>(b[1]);
+      const long a2 = m01 * static_cast<long>(a[2]), b2 = m01 * static_cast<long>(b[2]);
+      return sum[b0 + b1 + b2] - sum[a0 + b1 + b2] - sum[b0 + a1 + b2] - sum[b0 + b1 + a2] +
+                 sum[a0 + a1 + b2] + sum[a0 + b1 + a2] + sum[b0 + a1 + a2] - sum[a0 + a1 + a2] ==
+             0;
+    }
     if (!plane[0]) return false;
     const V4 l = r0 - wlo;  // local plane indices (exact integers)
     const V4 first = {plane[0][static_cast<long>(l[0])], plane[1][static_cast<long>(l[1])],
@@ -1743,7 +1759,25 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
     const double grow = pass == 0 ? 0.0 : delta;
     // the planes of the nodes still to locate: for the second pass, and for the first after the
     // cache (most nodes located already)
-    if (planes && (pass == 1 || cache)) {
+    if (cache && cache->pending) {
+      sum = cache->pending;
+      const long n1 = nhi[1] - nlo[1] + 1, n2 = nhi[2] - nlo[2] + 1;
+      std::fill(sum, sum + m0 * n1, 0);  // the zero first plane
+      for (long k = 1; k < n2; ++k) {
+        int32_t* Sk = sum + m01 * k;
+        std::fill(Sk, Sk + m0, 0);  // the zero first row
+        for (long j = 1; j < n1; ++j) {
+          int32_t* S = Sk + m0 * j;
+          const double* sc = scratch + ny * (nlo[1] + j - 1) + nz * (nlo[2] + k - 1) + nlo[0];
+          S[0] = 0;
+          int32_t row = 0;  // this row's pending nodes so far, plus the table below and behind
+          for (long i = 1; i < m0; ++i) {
+            row += sc[i - 1] > 0;
+            S[i] = row + S[i - m0] + S[i - m01] - S[i - m0 - m01];
+          }
+        }
+      }
+    } else if (planes && (pass == 1 || cache)) {
       plane[0] = planes, plane[1] = planes + w.nn[0], plane[2] = planes + w.nn[0] + w.nn[1];
       std::fill(planes, planes + w.nn[0] + w.nn[1] + w.nn[2], 0.0);
       for (long k = nlo[2]; k < nhi[2]; ++k)

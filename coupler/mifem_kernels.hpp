@@ -270,6 +270,10 @@ struct PinCache {
   int32_t* elem   = nullptr;  ///< (window nodes) in/out; -1: no hint
   uint8_t* formed = nullptr;  ///< scratch, n_elem bytes
   void* maps      = nullptr;  ///< scratch, pinMapsBytes(n_elem) bytes
+  /// scratch (may be null), (nn[0] + 1) (nn[1] + 1) (nn[2] + 1) of the window: the search
+  /// skips exactly the elements whose box holds no node left to locate (the node planes'
+  /// test otherwise)
+  int32_t* pending = nullptr;
   long hits       = 0;        ///< out: the call's nodes located in their hinted element
 };
 
