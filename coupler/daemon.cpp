@@ -434,6 +434,7 @@ private:
   std::vector<Totals> totals_;
   double inflow_mass_ = 0, inflow_momentum_[3] = {0, 0, 0}, inflow_energy_ = 0;
   double wall_euler_ = 0, wall_lagrange_ = 0, wall_coupler_ = 0, wall_loop_ = 0;
+  std::vector<size_t> send_order_;  ///< sendEuler(): the ranks, the largest STEP first
   // the coupler's message work (building STEPs, checking and scattering DATA), part of its
   // compute: wall_pack_ in sendEuler/sendLagrange, wall_unpack_ in assembleEuler/assembleLagrange
   double wall_pack_ = 0, wall_unpack_ = 0, loop_pack_ = 0, loop_unpack_ = 0;
@@ -628,7 +629,20 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
   const Box3 wcells = bg_.window, wnodes = bg_.window.nodes();
   Box3 fcells, fnodes;
   if (with_force) fcells = forceBoxes(fnodes);
-  for (size_t r = 0; r < euler_.size(); ++r) {
+  // the rank with the most to read first (its acceptance and reading start sooner; a rank
+  // without the body answers an empty STEP quickly anyway); ties in rank order
+  std::vector<size_t>& order = send_order_;
+  order.resize(euler_.size());
+  for (size_t r = 0; r < order.size(); ++r) order[r] = r;
+  if (with_force) {
+    auto items = [&](size_t r) {
+      return 8 * fnodes.intersect(bg_.blocks[r].nodes()).count() +
+             fcells.intersect(bg_.blocks[r]).count();
+    };
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return items(a) > items(b); });
+  }
+  for (const size_t r : order) {
     Rank& k = rank(euler_[r]);
     Message m = link_->compose(k.id, Type::Step);
     m.step  = step_;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <map>
@@ -38,7 +39,7 @@ struct Range3 {
 };
 
 /// Copy the sub-box `sub` of a block `block` (both global half-open ranges, x fastest) between a
-/// block-sized array and a compact sub-box array of `comps` components.
+/// block-sized array and a compact sub-box array of `comps` components (sendData).
 void gatherBox(const Range3& block, const Range3& sub, int comps, const double* full, double* out) {
   const long bx = block.hi[0] - block.lo[0], by = block.hi[1] - block.lo[1];
   const long nx = sub.hi[0] - sub.lo[0];
@@ -50,16 +51,36 @@ void gatherBox(const Range3& block, const Range3& sub, int comps, const double* 
     }
   }
 }
-void scatterBox(const Range3& block, const Range3& sub, int comps, const double* in, double* full) {
-  const long bx = block.hi[0] - block.lo[0], by = block.hi[1] - block.lo[1];
-  const long nx = sub.hi[0] - sub.lo[0];
-  for (long k = sub.lo[2]; k < sub.hi[2]; ++k) {
-    for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
-      const long dst = ((k - block.lo[2]) * by + (j - block.lo[1])) * bx + (sub.lo[0] - block.lo[0]);
-      std::memcpy(full + dst * comps, in, sizeof(double) * nx * comps);
-      in += nx * comps;
+/// readData()'s copy: `in`, a compact array over `sub`, into the block-sized `full` with zeros
+/// elsewhere, each value of `full` written once, row by row; with `check`, the copied values
+/// tested for finiteness in the same pass (wire::copyFinite). The flat index in `in` of the
+/// first non-finite value (`full` then partly written), or SIZE_MAX.
+size_t scatterBoxZeroed(const Range3& block, const Range3& sub, int comps, const double* in,
+                        double* full, bool check) {
+  const size_t c = static_cast<size_t>(comps);
+  const size_t row = c * static_cast<size_t>(block.hi[0] - block.lo[0]);
+  const size_t a = c * static_cast<size_t>(sub.lo[0] - block.lo[0]);
+  const size_t n = c * static_cast<size_t>(sub.hi[0] - sub.lo[0]);
+  size_t q = 0;
+  for (long k = block.lo[2]; k < block.hi[2]; ++k) {
+    const bool kin = k >= sub.lo[2] && k < sub.hi[2];
+    for (long j = block.lo[1]; j < block.hi[1]; ++j, full += row) {
+      if (!kin || j < sub.lo[1] || j >= sub.hi[1]) {
+        std::fill(full, full + row, 0.0);
+        continue;
+      }
+      std::fill(full, full + a, 0.0);
+      if (check) {
+        const size_t i = wire::copyFinite(in + q, full + a, n);
+        if (i < n) return q + i;
+      } else {
+        std::memcpy(full + a, in + q, n * sizeof(double));
+      }
+      std::fill(full + a + n, full + row, 0.0);
+      q += n;
     }
   }
+  return SIZE_MAX;
 }
 
 /// Shape of an array of n items of `comps` components: (n) or (n, comps).
@@ -123,6 +144,9 @@ struct Participant::Impl {
   std::map<std::string, std::span<const double>> written;
   std::shared_ptr<Message> current;  // the STEP being executed
   Range3 recv_cells, recv_nodes;
+  /// arrays of `current` whose values readData() tests for finiteness in its copy (or view() on
+  /// its first call): acceptStep() checked their sizes only, the data is read once
+  std::vector<const FieldInfo*> unchecked;
   double returned_at = 0;  // when initialize/advance last returned (solver time starts)
   double step_received_at = 0, advanced_at = 0;  // the STEP came off the socket; advance() began
   bool notified = false;   // the coupler was told this rank failed or left
@@ -484,15 +508,27 @@ struct Participant::Impl {
         }
       }
     }
+    unchecked.clear();
     for (const auto& a : m->arrays()) {
       const FieldInfo* f = inField(a.name);
       if (!f) continue;
       const long expect = grid ? (f->node ? recv_nodes.count() : recv_cells.count())
                                : (f->node ? static_cast<long>(node_id.size())
                                           : static_cast<long>(element_id.size()));
-      const auto vals = m->f64(a.name, shapeOf(static_cast<uint64_t>(expect), f->comps));
-      if (std::strcmp(f->name, "node_pin_weight") == 0 ||
-          std::strcmp(f->name, "cell_artificial_fraction") == 0) {
+      const auto shape = shapeOf(static_cast<uint64_t>(expect), f->comps);
+      const bool unit = std::strcmp(f->name, "node_pin_weight") == 0 ||
+                        std::strcmp(f->name, "cell_artificial_fraction") == 0;
+      if (!unit) {
+        // sizes here; the finite values in readData()'s copy, or at view()
+        m->f64Checked(a.name, shape);
+        unchecked.push_back(f);
+        continue;
+      }
+      // the fractions and pin weights in [0, 1], which implies finite: one pass; on failure the
+      // same errors as the two tests apart (a non-finite value first, by its flat index)
+      const auto vals = m->f64Checked(a.name, shape);
+      if (!wire::allInUnit(vals.data(), vals.size())) {
+        m->f64(a.name, shape);
         for (size_t i = 0; i < vals.size(); ++i) {
           if (!(vals[i] >= 0.0 && vals[i] <= 1.0)) {
             fail(strf("step %lld: %s[%zu] = %g is not in [0, 1]",
@@ -506,6 +542,30 @@ struct Participant::Impl {
     }
     current = std::move(m);
     state   = State::Running;
+  }
+
+  /// Was the STEP's array `f` still to be tested for finiteness? (It is no longer.)
+  bool takeUnchecked(const FieldInfo* f) {
+    const auto it = std::find(unchecked.begin(), unchecked.end(), f);
+    if (it == unchecked.end()) return false;
+    unchecked.erase(it);
+    return true;
+  }
+  /// The received array `f` of `current`, as sent (no test).
+  std::span<const double> received(const FieldInfo& f) const {
+    if (!current) return {};
+    const auto* a = current->find(f.name);
+    if (!a) return {};
+    return {static_cast<const double*>(a->data), a->count()};
+  }
+  /// ERROR to the coupler and CommError: value i of the STEP's array `f` is not finite.
+  [[noreturn]] void nonFinite(const FieldInfo& f, size_t i, double v) {
+    const long long step = current ? static_cast<long long>(current->step) : 0;
+    fail(strf("step %lld: %s[%zu] = %g is not finite", step, f.name, i, v));
+    throw CommError(strf("%s: the coupler sent a non-finite %s[%zu] = %g (item %zu, component %zu) "
+                         "at step %lld",
+                         who().c_str(), f.name, i, v, i / static_cast<size_t>(f.comps),
+                         i % static_cast<size_t>(f.comps), step));
   }
 
   /// Tell the coupler this rank failed (once).
@@ -721,19 +781,23 @@ bool Participant::needsTotals() const {
 }
 
 std::span<const double> Participant::view(const std::string& name) const {
-  const Impl& m = *impl_;
-  if (!m.inField(name)) {
+  Impl& m = *impl_;
+  const FieldInfo* f = m.inField(name);
+  if (!f) {
     throw UsageError(strf("Participant::view: %s does not read '%s' (it reads: %s)",
                           m.name.c_str(), name.c_str(), m.fieldList(false).c_str()));
   }
-  if (!m.current) return {};
-  const auto* a = m.current->find(name);
-  if (!a) return {};
-  return {static_cast<const double*>(a->data), a->count()};
+  const auto v = m.received(*f);
+  if (m.takeUnchecked(f) && !wire::allFinite(v.data(), v.size())) {
+    size_t i = 0;
+    while (std::isfinite(v[i])) ++i;
+    m.nonFinite(*f, i, v[i]);
+  }
+  return v;
 }
 
 void Participant::readData(const std::string& name, std::span<double> out) const {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   m.requireState(Impl::State::Running, "readData");
   const FieldInfo* f = m.inField(name);
   if (!f) {
@@ -745,15 +809,25 @@ void Participant::readData(const std::string& name, std::span<double> out) const
     throw UsageError(strf("Participant::readData('%s'): room for %zu values, needs %ld",
                           name.c_str(), out.size(), n));
   }
-  std::fill(out.begin(), out.end(), 0.0);
-  const auto v = view(name);
-  if (v.empty()) return;
+  // the values copied and tested for finiteness in one pass (acceptStep() checked the sizes)
+  const auto v     = m.received(*f);
+  const bool check = m.takeUnchecked(f);
+  if (v.empty()) {
+    std::fill(out.begin(), out.end(), 0.0);
+    return;
+  }
+  size_t bad = SIZE_MAX;
   if (m.grid) {
     const Range3& r = f->node ? m.recv_nodes : m.recv_cells;
-    scatterBox(f->node ? m.nodeBlock() : m.block, r, f->comps, v.data(), out.data());
+    bad = scatterBoxZeroed(f->node ? m.nodeBlock() : m.block, r, f->comps, v.data(), out.data(),
+                           check);
+  } else if (check) {
+    const size_t i = wire::copyFinite(v.data(), out.data(), v.size());
+    if (i < v.size()) bad = i;
   } else {
     std::copy(v.begin(), v.end(), out.begin());
   }
+  if (bad != SIZE_MAX) m.nonFinite(*f, bad, v[bad]);
 }
 
 std::array<long, 6> Participant::receivedCells() const { return impl_->recv_cells.flat(); }

@@ -523,6 +523,36 @@ bool allFinite(const double* v, size_t n) noexcept {
   return bad == 0;
 }
 
+bool allInUnit(const double* v, size_t n) noexcept {
+  // comparisons, and-reduced without branches (vectorised); NaN compares false
+  bool ok = true;
+  for (size_t i = 0; i < n; ++i) ok &= (v[i] >= 0.0) & (v[i] <= 1.0);
+  return ok;
+}
+
+size_t copyFinite(const double* src, double* dst, size_t n) noexcept {
+  // blocks of 512 values: copied and tested as allFinite() does (or-reduced exponent tests),
+  // the block's flag looked at once; the first bad index found again only on failure
+  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
+  constexpr size_t kBlock      = 512;
+  for (size_t b = 0; b < n; b += kBlock) {
+    const size_t e = std::min(n, b + kBlock);
+    uint64_t bad = 0;
+    for (size_t i = b; i < e; ++i) {
+      uint64_t bits;
+      std::memcpy(&bits, src + i, sizeof bits);
+      std::memcpy(dst + i, &bits, sizeof bits);
+      bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
+    }
+    if (bad) {
+      size_t i = b;
+      while (std::isfinite(src[i])) ++i;
+      return i;
+    }
+  }
+  return n;
+}
+
 std::span<const double> Message::f64(std::string_view name, std::vector<uint64_t> shape) const {
   const ArrayView& a = require(name, DType::F64, shape);
   const auto* v = static_cast<const double*>(a.data);

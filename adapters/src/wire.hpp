@@ -155,6 +155,13 @@ private:
 
 /// Are all n values finite? (Fast: vectorised, no branch per value.)
 bool allFinite(const double* v, size_t n) noexcept;
+/// Are all n values in [0, 1] (-0 included)? Implies finite: NaN and +-inf are outside. One
+/// vectorised pass, for the arrays that need both tests (STEP fractions and pin weights).
+bool allInUnit(const double* v, size_t n) noexcept;
+/// Copy n values from src to dst and test them for finiteness in the same pass (the data read
+/// once); the index of the first non-finite value, or n when every value is finite (dst then
+/// holds all n values; otherwise its contents are unspecified).
+size_t copyFinite(const double* src, double* dst, size_t n) noexcept;
 
 /// "key=value\n" text from pairs.
 std::string keyValueText(const std::vector<std::pair<std::string, std::string>>& kv);

@@ -11,3 +11,8 @@ endforeach()
 
 # Bulk arrays through shared memory (docs/protocol.md §7): the segment, its descriptors' checks.
 celeris_unit_test(test_wire_shm LIBS celeris_wire SOURCES test_wire_shm.cpp)
+
+# The adapter's checks of a STEP against a fake coupler (docs/protocol.md §4.1): sizes and ranges
+# on arrival, finiteness in readData()'s copy, each bad value named.
+celeris_unit_test(test_participant_step LIBS celeris_adapter celeris_wire
+                  SOURCES test_participant_step.cpp)

@@ -1,0 +1,270 @@
+// The adapter's checks of a STEP (docs/protocol.md §4.1) after they were fused into the passes
+// that read the data anyway: sizes and the [0, 1] range of the fractions and pin weights when
+// the STEP arrives (the range test implies finiteness), the other arrays' finiteness in
+// readData()'s copy (or at view()). A fake coupler in a thread answers HELLO and sends one STEP;
+// each case checks that a bad value is still rejected naming the array, index and value, that
+// the coupler gets an ERROR saying so, and that good arrays are read into the block with zeros
+// outside the sent box (against values built independently here).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "adapters/src/link.hpp"
+#include "adapters/src/wire.hpp"
+#include "celeris/participant.hpp"
+
+namespace {
+using celeris::wire::DType;
+using celeris::wire::Link;
+using celeris::wire::Message;
+using celeris::wire::Type;
+
+const std::string kScene = std::string(CELERIS_SOURCE_DIR) + "/tests/adapters/dummy_scene.yaml";
+// the dummy scene's grid: 20 x 10 x 10 cells, one rank; the STEP's boxes
+constexpr long kCells[3] = {20, 10, 10};
+const std::array<long, 3> kNodesLo{2, 3, 4}, kNodesHi{6, 5, 7};  // 4 x 2 x 3 = 24 nodes
+const std::array<long, 3> kCellsLo{1, 1, 1}, kCellsHi{3, 2, 2};  // 2 cells
+constexpr uint64_t kNodes = 24, kBoxCells = 2;
+
+/// The coupler's side of one STEP: registers the rank, sends the STEP `fill` completes, and
+/// records the text of an ERROR that comes back (within a few seconds).
+class FakeCoupler {
+public:
+  FakeCoupler(const std::string& endpoint, std::function<void(Message&)> fill)
+      : link_(Link::Kind::Router, endpoint, "coupler", Link::Options{0.1, 50}),
+        thread_([this, fill] { run(fill); }) {}
+  ~FakeCoupler() {
+    stop_ = true;
+    thread_.join();
+  }
+  std::string errorText() {
+    for (int i = 0; i < 50 && !done_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    return error_;
+  }
+
+private:
+  void run(const std::function<void(Message&)>& fill) {
+    std::string peer;
+    bool stepped = false;
+    const auto t0 = std::chrono::steady_clock::now();
+    while (!stop_ && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
+      auto ev = link_.receive(50);
+      if (ev.kind != Link::Event::Kind::Message) continue;
+      if (ev.message.type == Type::Hello) {
+        peer = ev.peer;
+        Message w(Type::Welcome);
+        w.text = celeris::wire::keyValueText({{"method", "mifem"}, {"bulk", "zmq"}});
+        link_.send(peer, std::move(w));
+        link_.watch(peer);
+      } else if (ev.message.type == Type::Mesh && !stepped) {
+        Message m(Type::Step);
+        m.step = 1, m.time = 0, m.dt = 1e-6, m.flags = 0;
+        m.add("cells_lo", DType::I64, {3}, kCellsLo.data());
+        m.add("cells_hi", DType::I64, {3}, kCellsHi.data());
+        m.add("nodes_lo", DType::I64, {3}, kNodesLo.data());
+        m.add("nodes_hi", DType::I64, {3}, kNodesHi.data());
+        fill(m);
+        link_.send(peer, std::move(m));
+        stepped = true;
+      } else if (ev.message.type == Type::Error) {
+        error_ = ev.message.text;
+        done_  = true;
+      }
+    }
+    done_ = true;
+  }
+
+  Link link_;
+  std::atomic<bool> stop_{false}, done_{false};
+  std::string error_;
+  std::thread thread_;
+};
+
+std::string endpoint(const char* tag) {
+  return "ipc:///tmp/celeris-test-step-" + std::to_string(getpid()) + "-" + tag;
+}
+
+celeris::Participant makeEuler(const std::string& ep) {
+  celeris::Participant p("euler", kScene, 0, 1, ep);
+  p.setGrid({0, 0, 0}, {kCells[0], kCells[1], kCells[2]});
+  p.setStableTimeStep(1e-6);
+  return p;
+}
+
+/// node item n of the box: a value that tells the item and component apart
+double nodeValue(uint64_t n, int c) { return 1.0 + n + 0.25 * c; }
+
+void fillGood(Message& m) {
+  double* f  = m.addF64("node_force", {kNodes, 3});
+  double* dm = m.addF64("node_mass_increment", {kNodes});
+  double* fr = m.addF64("cell_artificial_fraction", {kBoxCells});
+  for (uint64_t n = 0; n < kNodes; ++n) {
+    for (int c = 0; c < 3; ++c) f[3 * n + c] = nodeValue(n, c);
+    dm[n] = -nodeValue(n, 0);
+  }
+  fr[0] = 0.0, fr[1] = 1.0;
+}
+
+TEST(ParticipantStep, GoodArraysAreReadIntoTheBlockWithZerosElsewhere) {
+  const std::string ep = endpoint("good");
+  FakeCoupler fake(ep, fillGood);
+  auto p = makeEuler(ep);
+  p.initialize();
+  const long nx = kCells[0] + 1, ny = kCells[1] + 1, nz = kCells[2] + 1;
+  std::vector<double> force(3 * nx * ny * nz, -7.0), dm(nx * ny * nz, -7.0);
+  p.readData("node_force", force);
+  p.readData("node_mass_increment", dm);
+  uint64_t n = 0, nonzero = 0;
+  for (long k = 0; k < nz; ++k)
+    for (long j = 0; j < ny; ++j)
+      for (long i = 0; i < nx; ++i) {
+        const long q = i + nx * (j + ny * k);
+        const bool in = i >= kNodesLo[0] && i < kNodesHi[0] && j >= kNodesLo[1] &&
+                        j < kNodesHi[1] && k >= kNodesLo[2] && k < kNodesHi[2];
+        for (int c = 0; c < 3; ++c) {
+          ASSERT_EQ(force[3 * q + c], in ? nodeValue(n, c) : 0.0) << i << " " << j << " " << k;
+        }
+        ASSERT_EQ(dm[q], in ? -nodeValue(n, 0) : 0.0);
+        if (in) ++n, ++nonzero;
+      }
+  EXPECT_EQ(nonzero, kNodes);
+  std::vector<double> alpha(kCells[0] * kCells[1] * kCells[2], -7.0);
+  p.readData("cell_artificial_fraction", alpha);
+  const long c1 = 2 + kCells[0] * (1 + kCells[1] * 1);  // the box's second cell, (2, 1, 1)
+  double sum = 0;
+  for (double a : alpha) sum += a;
+  EXPECT_EQ(alpha[c1], 1.0);
+  EXPECT_EQ(sum, 1.0);
+  p.abort("test over");
+}
+
+struct BadForce {
+  static void fill(Message& m) {
+    double* f  = m.addF64("node_force", {kNodes, 3});
+    double* dm = m.addF64("node_mass_increment", {kNodes});
+    for (uint64_t n = 0; n < kNodes; ++n) {
+      for (int c = 0; c < 3; ++c) f[3 * n + c] = nodeValue(n, c);
+      dm[n] = 0.5;
+    }
+    f[3 * 5 + 1] = std::numeric_limits<double>::quiet_NaN();
+  }
+};
+
+TEST(ParticipantStep, ANonFiniteValueIsRejectedByReadDataNamingIt) {
+  const std::string ep = endpoint("readnan");
+  FakeCoupler fake(ep, BadForce::fill);
+  auto p = makeEuler(ep);
+  p.initialize();  // the sizes are right: accepted
+  const long nn = (kCells[0] + 1) * (kCells[1] + 1) * (kCells[2] + 1);
+  std::vector<double> dm(nn), force(3 * nn);
+  p.readData("node_mass_increment", dm);  // finite: read
+  EXPECT_EQ(dm[kNodesLo[0] + 21 * (kNodesLo[1] + 11 * kNodesLo[2])], 0.5);
+  try {
+    p.readData("node_force", force);
+    FAIL() << "a NaN in node_force must be rejected";
+  } catch (const celeris::CommError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("non-finite node_force[16] = nan (item 5, component 1) at step 1"),
+              std::string::npos) << w;
+  }
+  const std::string err = fake.errorText();
+  EXPECT_NE(err.find("node_force[16] = nan is not finite"), std::string::npos) << err;
+}
+
+TEST(ParticipantStep, ANonFiniteValueIsRejectedByView) {
+  const std::string ep = endpoint("viewinf");
+  FakeCoupler fake(ep, [](Message& m) {
+    double* dm = m.addF64("node_mass_increment", {kNodes});
+    for (uint64_t n = 0; n < kNodes; ++n) dm[n] = 1.0;
+    dm[kNodes - 1] = -std::numeric_limits<double>::infinity();  // the last value
+  });
+  auto p = makeEuler(ep);
+  p.initialize();
+  try {
+    (void)p.view("node_mass_increment");
+    FAIL() << "an infinite node_mass_increment must be rejected";
+  } catch (const celeris::CommError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("non-finite node_mass_increment[23] = -inf"), std::string::npos) << w;
+  }
+}
+
+TEST(ParticipantStep, APinWeightOutsideTheUnitIntervalIsRejectedOnArrival) {
+  const std::string ep = endpoint("pin");
+  FakeCoupler fake(ep, [](Message& m) {
+    double* w = m.addF64("node_pin_weight", {kNodes});
+    double* v = m.addF64("node_pin_velocity", {kNodes, 3});
+    for (uint64_t n = 0; n < kNodes; ++n) {
+      w[n] = n % 2 ? 1.0 : -0.0;  // both ends of [0, 1] (and -0) are inside
+      for (int c = 0; c < 3; ++c) v[3 * n + c] = 0.0;
+    }
+    w[7] = std::nextafter(1.0, 2.0);
+  });
+  auto p = makeEuler(ep);
+  try {
+    p.initialize();
+    FAIL() << "a pin weight above 1 must be rejected";
+  } catch (const celeris::CommError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("node_pin_weight[7] = 1 at step 1, outside [0, 1]"), std::string::npos) << w;
+  }
+  const std::string err = fake.errorText();
+  EXPECT_NE(err.find("node_pin_weight[7] = 1 is not in [0, 1]"), std::string::npos) << err;
+}
+
+TEST(ParticipantStep, ANonFiniteFractionIsRejectedOnArrivalAsNonFinite) {
+  const std::string ep = endpoint("frac");
+  FakeCoupler fake(ep, [](Message& m) {
+    double* fr = m.addF64("cell_artificial_fraction", {kBoxCells});
+    fr[0] = 0.5, fr[1] = std::numeric_limits<double>::quiet_NaN();
+  });
+  auto p = makeEuler(ep);
+  try {
+    p.initialize();
+    FAIL() << "a NaN fraction must be rejected";
+  } catch (const celeris::CommError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("'cell_artificial_fraction' has a non-finite value at flat index 1"),
+              std::string::npos) << w;
+  }
+}
+
+TEST(WireChecks, CopyFiniteAndAllInUnitFindTheFirstBadValueAnywhere) {
+  // every position of a value in blocks, vector lanes and tails: 1100 values (two blocks of 512
+  // and a tail), one bad value at a time
+  const size_t n = 1100;
+  std::vector<double> src(n), dst(n);
+  for (size_t i = 0; i < n; ++i) src[i] = 0.001 * static_cast<double>(i % 997);
+  ASSERT_TRUE(celeris::wire::allInUnit(src.data(), n));
+  ASSERT_EQ(celeris::wire::copyFinite(src.data(), dst.data(), n), n);
+  EXPECT_EQ(dst, src);
+  const double bad[] = {std::numeric_limits<double>::quiet_NaN(),
+                        std::numeric_limits<double>::infinity(),
+                        -std::numeric_limits<double>::infinity()};
+  for (size_t at : {size_t(0), size_t(3), size_t(511), size_t(512), size_t(1023), size_t(1099)}) {
+    for (double b : bad) {
+      std::vector<double> s = src;
+      s[at] = b;
+      EXPECT_EQ(celeris::wire::copyFinite(s.data(), dst.data(), n), at) << at << " " << b;
+      EXPECT_FALSE(celeris::wire::allInUnit(s.data(), n)) << at << " " << b;
+    }
+    for (double b : {std::nextafter(1.0, 2.0), -1e-300}) {
+      std::vector<double> s = src;
+      s[at] = b;
+      EXPECT_FALSE(celeris::wire::allInUnit(s.data(), n)) << at << " " << b;
+      EXPECT_EQ(celeris::wire::copyFinite(s.data(), dst.data(), n), n);  // finite
+    }
+    std::vector<double> s = src;
+    s[at] = -0.0;
+    EXPECT_TRUE(celeris::wire::allInUnit(s.data(), n)) << at;
+  }
+}
+}  // namespace
