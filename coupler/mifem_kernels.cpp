@@ -440,14 +440,19 @@ template <typename Add>
   return !lost;
 }
 
-/// f(local cell) for every cell of the window in the slab (all of them without one).
+/// f(local cell) for every cell of the window in the slab (all of them without one), and of
+/// the window-local box [blo, bhi) when given.
 template <typename F>
-inline void forSlabCells(const WindowView& w, const DepositSlab* slab, F&& f) {
+inline void forSlabCells(const WindowView& w, const DepositSlab* slab, F&& f,
+                         const long* blo = nullptr, const long* bhi = nullptr) {
   long lo[3] = {0, 0, 0}, hi[3] = {w.nc[0], w.nc[1], w.nc[2]};
   if (slab) {
     const int a = slab->axis;
     lo[a] = std::clamp(slab->lo - w.lo[a], 0L, w.nc[a]);
     hi[a] = std::clamp(slab->hi - w.lo[a], lo[a], w.nc[a]);
+  }
+  if (blo) {
+    for (int d = 0; d < 3; ++d) lo[d] = std::max(lo[d], blo[d]), hi[d] = std::min(hi[d], bhi[d]);
   }
   for (long k = lo[2]; k < hi[2]; ++k)
     for (long j = lo[1]; j < hi[1]; ++j) {
@@ -507,15 +512,22 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
 
 namespace {
 /// depositBodySlab() with the sample boxes from box_of(q, scratch) (a SampleBox&).
+/// With `touched` (window-local [lo, hi) of every cell the samples can reach: tlo, thi), only
+/// those cells' deposits are zeroed and read: every other cell's artificial volume is 0, and no
+/// kernel reads the deposit of a cell without artificial volume (couplingForceCells()).
 template <typename BoxOf>
 inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const double* __restrict sw,
                         const double* __restrict sv, const double* __restrict sa,
                         const double* __restrict srho, const double* __restrict ssig,
-                        const DepositSlab* slab, KernelCounts& counts, BoxOf&& box_of) {
-  forSlabCells(w, slab, [&](long c) {
-    w.real_state[c] = 0;
-    for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
-  });
+                        const DepositSlab* slab, KernelCounts& counts, BoxOf&& box_of,
+                        const long* tlo = nullptr, const long* thi = nullptr) {
+  forSlabCells(w, slab, [&](long c) { w.real_state[c] = 0; });
+  forSlabCells(
+      w, slab,
+      [&](long c) {
+        for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
+      },
+      tlo, thi);
   // the slab counts the samples whose centre cell, clamped to the window, it holds (the first
   // slab those outside the grid)
   const bool first_slab = !slab || slab->lo <= w.lo[slab->axis];
@@ -561,11 +573,18 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
     }
   }
   const double cell_volume = g.h[0] * g.h[1] * g.h[2];
-  forSlabCells(w, slab, [&](long c) {
-    w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
-    const double f  = w.art_volume[c] / cell_volume;
-    w.fraction[c]   = f > 1 ? 1 : f;
-  });
+  if (tlo) {
+    // +0 where no sample reaches (the bits of 0 / cell_volume, clamped)
+    forSlabCells(w, slab, [&](long c) { w.art_volume[c] = 0, w.fraction[c] = 0; });
+  }
+  forSlabCells(
+      w, slab,
+      [&](long c) {
+        w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
+        const double f  = w.art_volume[c] / cell_volume;
+        w.fraction[c]   = f > 1 ? 1 : f;
+      },
+      tlo, thi);
 }
 }  // namespace
 
@@ -588,8 +607,23 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
 void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                       const double* sw, const double* sv, const double* sa, const double* srho,
                       const double* ssig, const DepositSlab* slab, KernelCounts& counts) noexcept {
-  depositSlab(g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
-              [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; });
+  // the window-local box of the cells the samples' boxes reach (a superset of those they add to)
+  long lo[3] = {w.nc[0], w.nc[1], w.nc[2]}, hi[3] = {0, 0, 0};
+  for (size_t q = 0; q < ns; ++q) {
+    const SampleBox& b = box[q];
+    if (b.outside_grid) continue;
+    for (int d = 0; d < 3; ++d) {
+      lo[d] = std::min(lo[d], static_cast<long>(b.first[d]) - w.lo[d]);
+      hi[d] = std::max(hi[d], static_cast<long>(b.first[d]) + b.count[d] - w.lo[d]);
+    }
+  }
+  for (int d = 0; d < 3; ++d) {
+    lo[d] = std::clamp(lo[d], 0L, w.nc[d]);
+    hi[d] = std::clamp(hi[d], lo[d], w.nc[d]);
+  }
+  depositSlab(
+      g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
+      [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; }, lo, hi);
 }
 
 namespace {

@@ -1165,6 +1165,23 @@ bool sameBits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
 }
 
+/// The deposits of the cells with artificial volume (av of `a`) bitwise equal, the only ones
+/// the kernels read (depositBoxesSlab() zeroes and fills only the cells the samples reach);
+/// and some such cells at all.
+bool sameDeposits(const std::vector<double>& av, const std::vector<double>& a,
+                  const std::vector<double>& b) {
+  if (a.size() != b.size() || a.size() != kDepLanes * av.size()) return false;
+  size_t covered = 0;
+  for (size_t c = 0; c < av.size(); ++c) {
+    if (av[c] == 0) continue;
+    ++covered;
+    if (std::memcmp(&a[kDepLanes * c], &b[kDepLanes * c], kDepLanes * sizeof(double)) != 0) {
+      return false;
+    }
+  }
+  return covered > 0;
+}
+
 /// A window [lo, hi) of cells of the grid with owned storage.
 struct SubWin {
   WindowView w;
@@ -1271,8 +1288,20 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
           depositBoxesSlab(g, w4.w, s3.n, boxes.data(), s3.w.data(), s3.v.data(), s3.a.data(),
                            s3.rho.data(), s3.sig.data(), &slab[t], d4[t]);
         });
-        EXPECT_TRUE(sameBits(w1.deposit, w4.deposit) && sameBits(w1.av, w4.av) &&
+        EXPECT_TRUE(sameDeposits(w1.av, w1.deposit, w4.deposit) && sameBits(w1.av, w4.av) &&
                     sameBits(w1.frac, w4.frac)) << "boxes, axis " << axis;
+        // the cells no sample reaches keep their garbage deposits (7.0), which the cell force
+        // must not read: the same force as from the fully zeroed serial deposit
+        size_t garbage = 0;
+        for (size_t c = 0; c < w4.av.size(); ++c) garbage += w4.deposit[kDepLanes * c] == 7.0;
+        EXPECT_GT(garbage, 0u) << "the window should have cells no sample reaches";
+        w4.stress = w1.stress, w4.density = w1.density, w4.vel = w1.vel;
+        SubWin w5(wb[0], wb[1]);
+        w5.stress = w1.stress, w5.density = w1.density, w5.vel = w1.vel;
+        w5.deposit = w1.deposit, w5.av = w1.av, w5.frac = w1.frac;
+        couplingForceCells(g, w4.w, 1e-6, 3e-7, nullptr);
+        couplingForceCells(g, w5.w, 1e-6, 3e-7, nullptr);
+        EXPECT_TRUE(sameBits(w5.force, w4.force) && sameBits(w5.dm, w4.dm)) << "axis " << axis;
         EXPECT_EQ(d1.outside_window, d4[0].outside_window + d4[1].outside_window + d4[2].outside_window);
         EXPECT_EQ(d1.outside_grid, d4[0].outside_grid + d4[1].outside_grid + d4[2].outside_grid);
       }
