@@ -51,12 +51,23 @@ void gatherBox(const Range3& block, const Range3& sub, int comps, const double* 
     }
   }
 }
+/// What readData() tests the values it copies for: nothing (tested before), finiteness, [0, 1].
+enum class Check { None, Finite, Unit };
+
+/// n values copied and tested in one pass: the index of the first bad one, or n.
+size_t copyChecked(Check check, const double* src, double* dst, size_t n) {
+  if (check == Check::Finite) return wire::copyFinite(src, dst, n);
+  if (check == Check::Unit) return wire::copyInUnit(src, dst, n);
+  std::memcpy(dst, src, n * sizeof(double));
+  return n;
+}
+
 /// readData()'s copy: `in`, a compact array over `sub`, into the block-sized `full` with zeros
-/// elsewhere, each value of `full` written once, row by row; with `check`, the copied values
-/// tested for finiteness in the same pass (wire::copyFinite). The flat index in `in` of the
-/// first non-finite value (`full` then partly written), or SIZE_MAX.
+/// elsewhere, each value of `full` written once, row by row, the copied values tested as `check`
+/// says in the same pass. The flat index in `in` of the first bad value (`full` then partly
+/// written), or SIZE_MAX.
 size_t scatterBoxZeroed(const Range3& block, const Range3& sub, int comps, const double* in,
-                        double* full, bool check) {
+                        double* full, Check check) {
   const size_t c = static_cast<size_t>(comps);
   const size_t row = c * static_cast<size_t>(block.hi[0] - block.lo[0]);
   const size_t a = c * static_cast<size_t>(sub.lo[0] - block.lo[0]);
@@ -70,12 +81,8 @@ size_t scatterBoxZeroed(const Range3& block, const Range3& sub, int comps, const
         continue;
       }
       std::fill(full, full + a, 0.0);
-      if (check) {
-        const size_t i = wire::copyFinite(in + q, full + a, n);
-        if (i < n) return q + i;
-      } else {
-        std::memcpy(full + a, in + q, n * sizeof(double));
-      }
+      const size_t i = copyChecked(check, in + q, full + a, n);
+      if (i < n) return q + i;
       std::fill(full + a + n, full + row, 0.0);
       q += n;
     }
@@ -144,8 +151,8 @@ struct Participant::Impl {
   std::map<std::string, std::span<const double>> written;
   std::shared_ptr<Message> current;  // the STEP being executed
   Range3 recv_cells, recv_nodes;
-  /// arrays of `current` whose values readData() tests for finiteness in its copy (or view() on
-  /// its first call): acceptStep() checked their sizes only, the data is read once
+  /// arrays of `current` whose values readData() tests in its copy (or view() on its first
+  /// call): acceptStep() checked their sizes only, so the data is read once
   std::vector<const FieldInfo*> unchecked;
   double returned_at = 0;  // when initialize/advance last returned (solver time starts)
   double step_received_at = 0, advanced_at = 0;  // the STEP came off the socket; advance() began
@@ -515,30 +522,10 @@ struct Participant::Impl {
       const long expect = grid ? (f->node ? recv_nodes.count() : recv_cells.count())
                                : (f->node ? static_cast<long>(node_id.size())
                                           : static_cast<long>(element_id.size()));
-      const auto shape = shapeOf(static_cast<uint64_t>(expect), f->comps);
-      const bool unit = std::strcmp(f->name, "node_pin_weight") == 0 ||
-                        std::strcmp(f->name, "cell_artificial_fraction") == 0;
-      if (!unit) {
-        // sizes here; the finite values in readData()'s copy, or at view()
-        m->f64Checked(a.name, shape);
-        unchecked.push_back(f);
-        continue;
-      }
-      // the fractions and pin weights in [0, 1], which implies finite: one pass; on failure the
-      // same errors as the two tests apart (a non-finite value first, by its flat index)
-      const auto vals = m->f64Checked(a.name, shape);
-      if (!wire::allInUnit(vals.data(), vals.size())) {
-        m->f64(a.name, shape);
-        for (size_t i = 0; i < vals.size(); ++i) {
-          if (!(vals[i] >= 0.0 && vals[i] <= 1.0)) {
-            fail(strf("step %lld: %s[%zu] = %g is not in [0, 1]",
-                      static_cast<long long>(m->step), f->name, i, vals[i]));
-            throw CommError(strf("%s: the coupler sent %s[%zu] = %g at step %lld, outside [0, 1]",
-                                 who().c_str(), f->name, i, vals[i],
-                                 static_cast<long long>(m->step)));
-          }
-        }
-      }
+      // the sizes here; the values (finite; the fractions and pin weights in [0, 1], which
+      // implies finite) in readData()'s copy, or at view()
+      m->f64Checked(a.name, shapeOf(static_cast<uint64_t>(expect), f->comps));
+      unchecked.push_back(f);
     }
     current = std::move(m);
     state   = State::Running;
@@ -558,9 +545,20 @@ struct Participant::Impl {
     if (!a) return {};
     return {static_cast<const double*>(a->data), a->count()};
   }
-  /// ERROR to the coupler and CommError: value i of the STEP's array `f` is not finite.
-  [[noreturn]] void nonFinite(const FieldInfo& f, size_t i, double v) {
+  /// Must the values of the STEP's array `f` lie in [0, 1] (fractions, pin weights)?
+  static bool unitField(const FieldInfo& f) {
+    return std::strcmp(f.name, "node_pin_weight") == 0 ||
+           std::strcmp(f.name, "cell_artificial_fraction") == 0;
+  }
+  /// ERROR to the coupler and CommError: value i of the STEP's array `f` is not finite, or (a
+  /// finite value of a unitField()) not in [0, 1].
+  [[noreturn]] void badValue(const FieldInfo& f, size_t i, double v) {
     const long long step = current ? static_cast<long long>(current->step) : 0;
+    if (std::isfinite(v)) {
+      fail(strf("step %lld: %s[%zu] = %g is not in [0, 1]", step, f.name, i, v));
+      throw CommError(strf("%s: the coupler sent %s[%zu] = %g at step %lld, outside [0, 1]",
+                           who().c_str(), f.name, i, v, step));
+    }
     fail(strf("step %lld: %s[%zu] = %g is not finite", step, f.name, i, v));
     throw CommError(strf("%s: the coupler sent a non-finite %s[%zu] = %g (item %zu, component %zu) "
                          "at step %lld",
@@ -788,10 +786,13 @@ std::span<const double> Participant::view(const std::string& name) const {
                           m.name.c_str(), name.c_str(), m.fieldList(false).c_str()));
   }
   const auto v = m.received(*f);
-  if (m.takeUnchecked(f) && !wire::allFinite(v.data(), v.size())) {
-    size_t i = 0;
-    while (std::isfinite(v[i])) ++i;
-    m.nonFinite(*f, i, v[i]);
+  if (m.takeUnchecked(f)) {
+    const bool unit = Impl::unitField(*f);
+    if (unit ? !wire::allInUnit(v.data(), v.size()) : !wire::allFinite(v.data(), v.size())) {
+      size_t i = 0;
+      while (unit ? v[i] >= 0.0 && v[i] <= 1.0 : std::isfinite(v[i])) ++i;
+      m.badValue(*f, i, v[i]);
+    }
   }
   return v;
 }
@@ -809,9 +810,11 @@ void Participant::readData(const std::string& name, std::span<double> out) const
     throw UsageError(strf("Participant::readData('%s'): room for %zu values, needs %ld",
                           name.c_str(), out.size(), n));
   }
-  // the values copied and tested for finiteness in one pass (acceptStep() checked the sizes)
-  const auto v     = m.received(*f);
-  const bool check = m.takeUnchecked(f);
+  // the values copied and tested in one pass (acceptStep() checked the sizes)
+  const auto v      = m.received(*f);
+  const Check check = !m.takeUnchecked(f)   ? Check::None
+                      : Impl::unitField(*f) ? Check::Unit
+                                            : Check::Finite;
   if (v.empty()) {
     std::fill(out.begin(), out.end(), 0.0);
     return;
@@ -821,13 +824,11 @@ void Participant::readData(const std::string& name, std::span<double> out) const
     const Range3& r = f->node ? m.recv_nodes : m.recv_cells;
     bad = scatterBoxZeroed(f->node ? m.nodeBlock() : m.block, r, f->comps, v.data(), out.data(),
                            check);
-  } else if (check) {
-    const size_t i = wire::copyFinite(v.data(), out.data(), v.size());
-    if (i < v.size()) bad = i;
   } else {
-    std::copy(v.begin(), v.end(), out.begin());
+    const size_t i = copyChecked(check, v.data(), out.data(), v.size());
+    if (i < v.size()) bad = i;
   }
-  if (bad != SIZE_MAX) m.nonFinite(*f, bad, v[bad]);
+  if (bad != SIZE_MAX) m.badValue(*f, bad, v[bad]);
 }
 
 std::array<long, 6> Participant::receivedCells() const { return impl_->recv_cells.flat(); }

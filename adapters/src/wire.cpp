@@ -553,6 +553,25 @@ size_t copyFinite(const double* src, double* dst, size_t n) noexcept {
   return n;
 }
 
+size_t copyInUnit(const double* src, double* dst, size_t n) noexcept {
+  constexpr size_t kBlock = 512;
+  for (size_t b = 0; b < n; b += kBlock) {
+    const size_t e = std::min(n, b + kBlock);
+    bool ok = true;
+    for (size_t i = b; i < e; ++i) {
+      const double v = src[i];
+      dst[i] = v;
+      ok &= (v >= 0.0) & (v <= 1.0);
+    }
+    if (!ok) {
+      size_t i = b;
+      while (src[i] >= 0.0 && src[i] <= 1.0) ++i;
+      return i;
+    }
+  }
+  return n;
+}
+
 std::span<const double> Message::f64(std::string_view name, std::vector<uint64_t> shape) const {
   const ArrayView& a = require(name, DType::F64, shape);
   const auto* v = static_cast<const double*>(a.data);

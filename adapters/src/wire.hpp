@@ -162,6 +162,9 @@ bool allInUnit(const double* v, size_t n) noexcept;
 /// once); the index of the first non-finite value, or n when every value is finite (dst then
 /// holds all n values; otherwise its contents are unspecified).
 size_t copyFinite(const double* src, double* dst, size_t n) noexcept;
+/// copyFinite() testing for [0, 1] instead (-0 included; NaN and +-inf are outside): the index
+/// of the first value outside, or n.
+size_t copyInUnit(const double* src, double* dst, size_t n) noexcept;
 
 /// "key=value\n" text from pairs.
 std::string keyValueText(const std::vector<std::pair<std::string, std::string>>& kv);

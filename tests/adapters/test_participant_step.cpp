@@ -1,7 +1,6 @@
-// The adapter's checks of a STEP (docs/protocol.md §4.1) after they were fused into the passes
-// that read the data anyway: sizes and the [0, 1] range of the fractions and pin weights when
-// the STEP arrives (the range test implies finiteness), the other arrays' finiteness in
-// readData()'s copy (or at view()). A fake coupler in a thread answers HELLO and sends one STEP;
+// The adapter's checks of a STEP (docs/protocol.md §4.1) after they were fused into the pass
+// that reads the data anyway: the sizes when the STEP arrives, the values in readData()'s copy
+// (or at view()): finite, and the fractions and pin weights in [0, 1] (which implies finite). A fake coupler in a thread answers HELLO and sends one STEP;
 // each case checks that a bad value is still rejected naming the array, index and value, that
 // the coupler gets an ERROR saying so, and that good arrays are read into the block with zeros
 // outside the sent box (against values built independently here).
@@ -197,7 +196,7 @@ TEST(ParticipantStep, ANonFiniteValueIsRejectedByView) {
   }
 }
 
-TEST(ParticipantStep, APinWeightOutsideTheUnitIntervalIsRejectedOnArrival) {
+TEST(ParticipantStep, APinWeightOutsideTheUnitIntervalIsRejectedWhenRead) {
   const std::string ep = endpoint("pin");
   FakeCoupler fake(ep, [](Message& m) {
     double* w = m.addF64("node_pin_weight", {kNodes});
@@ -209,35 +208,56 @@ TEST(ParticipantStep, APinWeightOutsideTheUnitIntervalIsRejectedOnArrival) {
     w[7] = std::nextafter(1.0, 2.0);
   });
   auto p = makeEuler(ep);
+  p.initialize();  // the sizes are right
+  const long nn = (kCells[0] + 1) * (kCells[1] + 1) * (kCells[2] + 1);
+  std::vector<double> w(nn), v(3 * nn);
+  p.readData("node_pin_velocity", v);
   try {
-    p.initialize();
+    p.readData("node_pin_weight", w);
     FAIL() << "a pin weight above 1 must be rejected";
   } catch (const celeris::CommError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find("node_pin_weight[7] = 1 at step 1, outside [0, 1]"), std::string::npos) << w;
+    const std::string what = e.what();
+    EXPECT_NE(what.find("node_pin_weight[7] = 1 at step 1, outside [0, 1]"), std::string::npos)
+        << what;
   }
   const std::string err = fake.errorText();
   EXPECT_NE(err.find("node_pin_weight[7] = 1 is not in [0, 1]"), std::string::npos) << err;
 }
 
-TEST(ParticipantStep, ANonFiniteFractionIsRejectedOnArrivalAsNonFinite) {
+TEST(ParticipantStep, ANonFiniteFractionIsRejectedWhenReadAsNonFinite) {
   const std::string ep = endpoint("frac");
   FakeCoupler fake(ep, [](Message& m) {
     double* fr = m.addF64("cell_artificial_fraction", {kBoxCells});
     fr[0] = 0.5, fr[1] = std::numeric_limits<double>::quiet_NaN();
   });
   auto p = makeEuler(ep);
+  p.initialize();
+  std::vector<double> alpha(kCells[0] * kCells[1] * kCells[2]);
   try {
-    p.initialize();
+    p.readData("cell_artificial_fraction", alpha);
     FAIL() << "a NaN fraction must be rejected";
   } catch (const celeris::CommError& e) {
     const std::string w = e.what();
-    EXPECT_NE(w.find("'cell_artificial_fraction' has a non-finite value at flat index 1"),
+    EXPECT_NE(w.find("non-finite cell_artificial_fraction[1] = nan (item 1, component 0)"),
               std::string::npos) << w;
   }
 }
 
-TEST(WireChecks, CopyFiniteAndAllInUnitFindTheFirstBadValueAnywhere) {
+TEST(ParticipantStep, AWrongSizeIsRejectedOnArrival) {
+  const std::string ep = endpoint("size");
+  FakeCoupler fake(ep, [](Message& m) { m.addF64("node_force", {kNodes - 1, 3}); });
+  auto p = makeEuler(ep);
+  try {
+    p.initialize();
+    FAIL() << "a node_force of the wrong size must be rejected";
+  } catch (const celeris::CommError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("array 'node_force' is float64 (23, 3), expected float64 (24, 3)"),
+              std::string::npos) << w;
+  }
+}
+
+TEST(WireChecks, TheFusedChecksFindTheFirstBadValueAnywhere) {
   // every position of a value in blocks, vector lanes and tails: 1100 values (two blocks of 512
   // and a tail), one bad value at a time
   const size_t n = 1100;
@@ -249,22 +269,27 @@ TEST(WireChecks, CopyFiniteAndAllInUnitFindTheFirstBadValueAnywhere) {
   const double bad[] = {std::numeric_limits<double>::quiet_NaN(),
                         std::numeric_limits<double>::infinity(),
                         -std::numeric_limits<double>::infinity()};
+  ASSERT_EQ(celeris::wire::copyInUnit(src.data(), dst.data(), n), n);
+  EXPECT_EQ(dst, src);
   for (size_t at : {size_t(0), size_t(3), size_t(511), size_t(512), size_t(1023), size_t(1099)}) {
     for (double b : bad) {
       std::vector<double> s = src;
       s[at] = b;
       EXPECT_EQ(celeris::wire::copyFinite(s.data(), dst.data(), n), at) << at << " " << b;
+      EXPECT_EQ(celeris::wire::copyInUnit(s.data(), dst.data(), n), at) << at << " " << b;
       EXPECT_FALSE(celeris::wire::allInUnit(s.data(), n)) << at << " " << b;
     }
     for (double b : {std::nextafter(1.0, 2.0), -1e-300}) {
       std::vector<double> s = src;
       s[at] = b;
       EXPECT_FALSE(celeris::wire::allInUnit(s.data(), n)) << at << " " << b;
+      EXPECT_EQ(celeris::wire::copyInUnit(s.data(), dst.data(), n), at) << at << " " << b;
       EXPECT_EQ(celeris::wire::copyFinite(s.data(), dst.data(), n), n);  // finite
     }
     std::vector<double> s = src;
     s[at] = -0.0;
     EXPECT_TRUE(celeris::wire::allInUnit(s.data(), n)) << at;
+    EXPECT_EQ(celeris::wire::copyInUnit(s.data(), dst.data(), n), n) << at;
   }
 }
 }  // namespace
