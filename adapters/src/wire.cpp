@@ -518,16 +518,17 @@ bool allFinite(const double* v, size_t n) noexcept {
   for (size_t i = 0; i < n; ++i) {
     uint64_t bits;
     std::memcpy(&bits, v + i, sizeof bits);
-    bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
+    // all ones or zero: the vector compare's own mask, or-ed as it is
+    bad |= (bits & kExponent) == kExponent ? ~uint64_t(0) : uint64_t(0);
   }
   return bad == 0;
 }
 
 bool allInUnit(const double* v, size_t n) noexcept {
   // comparisons, and-reduced without branches (vectorised); NaN compares false
-  bool ok = true;
-  for (size_t i = 0; i < n; ++i) ok &= (v[i] >= 0.0) & (v[i] <= 1.0);
-  return ok;
+  uint64_t bad = 0;
+  for (size_t i = 0; i < n; ++i) bad |= (v[i] >= 0.0) & (v[i] <= 1.0) ? uint64_t(0) : ~uint64_t(0);
+  return bad == 0;
 }
 
 size_t copyFinite(const double* src, double* dst, size_t n) noexcept {
@@ -542,7 +543,7 @@ size_t copyFinite(const double* src, double* dst, size_t n) noexcept {
       uint64_t bits;
       std::memcpy(&bits, src + i, sizeof bits);
       std::memcpy(dst + i, &bits, sizeof bits);
-      bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
+      bad |= (bits & kExponent) == kExponent ? ~uint64_t(0) : uint64_t(0);
     }
     if (bad) {
       size_t i = b;
@@ -557,13 +558,13 @@ size_t copyInUnit(const double* src, double* dst, size_t n) noexcept {
   constexpr size_t kBlock = 512;
   for (size_t b = 0; b < n; b += kBlock) {
     const size_t e = std::min(n, b + kBlock);
-    bool ok = true;
+    uint64_t bad = 0;
     for (size_t i = b; i < e; ++i) {
       const double v = src[i];
       dst[i] = v;
-      ok &= (v >= 0.0) & (v <= 1.0);
+      bad |= (v >= 0.0) & (v <= 1.0) ? uint64_t(0) : ~uint64_t(0);
     }
-    if (!ok) {
+    if (bad) {
       size_t i = b;
       while (src[i] >= 0.0 && src[i] <= 1.0) ++i;
       return i;
