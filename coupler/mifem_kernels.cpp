@@ -440,6 +440,20 @@ template <typename Add>
   return !lost;
 }
 
+/// f(first cell of the row, i0, i1, j, k) for every row (j, k) of the window's cells in the slab
+/// (all of them without one), the row's cells [i0, i1) in the slab.
+template <typename F>
+inline void forSlabRows(const WindowView& w, const DepositSlab* slab, F&& f) {
+  long lo[3] = {0, 0, 0}, hi[3] = {w.nc[0], w.nc[1], w.nc[2]};
+  if (slab) {
+    const int a = slab->axis;
+    lo[a] = std::clamp(slab->lo - w.lo[a], 0L, w.nc[a]);
+    hi[a] = std::clamp(slab->hi - w.lo[a], lo[a], w.nc[a]);
+  }
+  for (long k = lo[2]; k < hi[2]; ++k)
+    for (long j = lo[1]; j < hi[1]; ++j) f(w.nc[0] * (j + w.nc[1] * k), lo[0], hi[0], j, k);
+}
+
 /// f(local cell) for every cell of the window in the slab (all of them without one), and of
 /// the window-local box [blo, bhi) when given.
 template <typename F>
@@ -573,18 +587,22 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
     }
   }
   const double cell_volume = g.h[0] * g.h[1] * g.h[2];
-  if (tlo) {
-    // +0 where no sample reaches (the bits of 0 / cell_volume, clamped)
-    forSlabCells(w, slab, [&](long c) { w.art_volume[c] = 0, w.fraction[c] = 0; });
-  }
-  forSlabCells(
-      w, slab,
-      [&](long c) {
-        w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
-        const double f  = w.art_volume[c] / cell_volume;
-        w.fraction[c]   = f > 1 ? 1 : f;
-      },
-      tlo, thi);
+  // +0 where no sample reaches (the bits of 0 / cell_volume, clamped), each cell written once
+  const long all_lo[3] = {0, 0, 0}, all_hi[3] = {w.nc[0], w.nc[1], w.nc[2]};
+  const long* blo = tlo ? tlo : all_lo;
+  const long* bhi = tlo ? thi : all_hi;
+  forSlabRows(w, slab, [&](long row, long i0, long i1, long j, long k) {
+    const bool in = j >= blo[1] && j < bhi[1] && k >= blo[2] && k < bhi[2];
+    const long a = in ? std::clamp(blo[0], i0, i1) : i1, b = in ? std::clamp(bhi[0], a, i1) : i1;
+    for (long i = i0; i < a; ++i) w.art_volume[row + i] = 0, w.fraction[row + i] = 0;
+    for (long i = a; i < b; ++i) {
+      const long c    = row + i;
+      w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
+      const double f  = w.art_volume[c] / cell_volume;
+      w.fraction[c]   = f > 1 ? 1 : f;
+    }
+    for (long i = b; i < i1; ++i) w.art_volume[row + i] = 0, w.fraction[row + i] = 0;
+  });
 }
 }  // namespace
 
@@ -607,19 +625,25 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
 void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                       const double* sw, const double* sv, const double* sa, const double* srho,
                       const double* ssig, const DepositSlab* slab, KernelCounts& counts) noexcept {
-  // the window-local box of the cells the samples' boxes reach (a superset of those they add to)
-  long lo[3] = {w.nc[0], w.nc[1], w.nc[2]}, hi[3] = {0, 0, 0};
+  // the window-local box of the cells the samples' boxes reach (a superset of those they add
+  // to): the grid cells' least first and greatest end, the three directions in vector lanes
+  typedef int32_t V4s __attribute__((vector_size(16)));
+  V4s first_min = {INT32_MAX, INT32_MAX, INT32_MAX, INT32_MAX}, end_max = {0, 0, 0, 0};
   for (size_t q = 0; q < ns; ++q) {
     const SampleBox& b = box[q];
     if (b.outside_grid) continue;
-    for (int d = 0; d < 3; ++d) {
-      lo[d] = std::min(lo[d], static_cast<long>(b.first[d]) - w.lo[d]);
-      hi[d] = std::max(hi[d], static_cast<long>(b.first[d]) + b.count[d] - w.lo[d]);
-    }
+    V4s f, c;
+    std::memcpy(&f, b.first, sizeof f);
+    std::memcpy(&c, b.count, sizeof c);
+    f[3] = 0, c[3] = 0;  // lane 3 is padding
+    const V4s e = f + c;
+    first_min   = f < first_min ? f : first_min;
+    end_max     = e > end_max ? e : end_max;
   }
+  long lo[3], hi[3];
   for (int d = 0; d < 3; ++d) {
-    lo[d] = std::clamp(lo[d], 0L, w.nc[d]);
-    hi[d] = std::clamp(hi[d], lo[d], w.nc[d]);
+    lo[d] = std::clamp(static_cast<long>(first_min[d]) - w.lo[d], 0L, w.nc[d]);
+    hi[d] = std::clamp(static_cast<long>(end_max[d]) - w.lo[d], lo[d], w.nc[d]);
   }
   depositSlab(
       g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
