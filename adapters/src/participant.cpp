@@ -531,7 +531,8 @@ struct Participant::Impl {
     state   = State::Running;
   }
 
-  /// Was the STEP's array `f` still to be tested for finiteness? (It is no longer.)
+  /// Was the STEP's array `f` still to be tested (finite; unitField(): in [0, 1])? It is no
+  /// longer: the caller tests it now.
   bool takeUnchecked(const FieldInfo* f) {
     const auto it = std::find(unchecked.begin(), unchecked.end(), f);
     if (it == unchecked.end()) return false;
