@@ -181,7 +181,8 @@ private:
                                   body.density.data(), k_, 0.0, x_.data(), w_.data(), v_.data(),
                                   a_.data(), rho_.data(), sig_.data(), elem_.data(), c,
                                   ext_.data());
-      if (cells_) sampleBoxes(geom, 0, n, x_.data(), ext_.data(), box_.data());
+      reach_ = SampleReach{};
+      if (cells_) sampleBoxes(geom, 0, n, x_.data(), ext_.data(), box_.data(), &reach_);
       return n;
     }
     const size_t k3 = static_cast<size_t>(k_ * k_ * k_);
@@ -196,6 +197,7 @@ private:
     }
     KernelCounts counts[kMaxThreads];
     size_t written[kMaxThreads] = {};
+    SampleReach reach[kMaxThreads];
     workers_.run([&](int t) {
       written[t] = sampleBodyRange(e_lo[t], e_lo[t + 1], q_lo[t], body.hex8.data(),
                                    body.alive.data(), body.x.data(), body.v.data(),
@@ -203,11 +205,13 @@ private:
                                    0.0, x_.data(), w_.data(), v_.data(), a_.data(), rho_.data(),
                                    sig_.data(), elem_.data(), counts[t], ext_.data());
       if (cells_) {
-        sampleBoxes(geom, q_lo[t], q_lo[t] + written[t], x_.data(), ext_.data(), box_.data());
+        sampleBoxes(geom, q_lo[t], q_lo[t] + written[t], x_.data(), ext_.data(), box_.data(),
+                    &reach[t]);
       }
     });
     size_t n = 0;
-    for (int t = 0; t < nt; ++t) n += written[t], merge(c, counts[t]);
+    reach_ = SampleReach{};
+    for (int t = 0; t < nt; ++t) n += written[t], merge(c, counts[t]), reach_.merge(reach[t]);
     return n;
   }
 
@@ -220,7 +224,7 @@ private:
     for (int d = 1; d < 3; ++d) axis = w.nc[d] > w.nc[axis] ? d : axis;
     if (nt == 1 || w.nc[axis] < 2 * nt) {
       depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
-                       rho_.data(), sig_.data(), nullptr, c);
+                       rho_.data(), sig_.data(), nullptr, c, &reach_);
     } else {
       // sample centres per cell along the axis, then cuts at equal shares
       hist_.assign(w.nc[axis], 0);
@@ -244,7 +248,7 @@ private:
       KernelCounts counts[kMaxThreads];
       workers_.run([&](int t) {
         depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
-                         rho_.data(), sig_.data(), &slab[t], counts[t]);
+                         rho_.data(), sig_.data(), &slab[t], counts[t], &reach_);
       });
       // the first offending sample is the least of the slabs' (each counts its own)
       for (int t = 0; t < nt; ++t) {
@@ -304,6 +308,7 @@ private:
   bool background_stress_;  ///< cancel the background's stress (artificial_stress: cancel)
   bool pin_;                ///< interface_velocity: pin
   Workers workers_;
+  SampleReach reach_;  ///< of the samples' boxes (sample(), for depositBoxesSlab())
   std::vector<double> face_force_, bottom_, power_term_, planes_;
   std::vector<uint8_t> power_used_;
   std::vector<double> memo_stress_[kMaxThreads];

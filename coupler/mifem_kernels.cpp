@@ -606,9 +606,30 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
 }
 }  // namespace
 
+void SampleReach::add(const SampleBox& b) noexcept {
+  if (b.outside_grid) return;
+  for (int d = 0; d < 3; ++d) {
+    first[d] = std::min(first[d], b.first[d]);
+    end[d]   = std::max(end[d], b.first[d] + b.count[d]);
+  }
+}
+
+void SampleReach::merge(const SampleReach& o) noexcept {
+  for (int d = 0; d < 3; ++d) first[d] = std::min(first[d], o.first[d]), end[d] = std::max(end[d], o.end[d]);
+}
+
 void sampleBoxes(const GridGeom& g, size_t q_begin, size_t q_end, const double* sx,
-                 const double* sext, SampleBox* box) noexcept {
-  for (size_t q = q_begin; q < q_end; ++q) makeBox(g, sx + 3 * q, sext + 3 * q, box[q]);
+                 const double* sext, SampleBox* box, SampleReach* reach) noexcept {
+  if (!reach) {
+    for (size_t q = q_begin; q < q_end; ++q) makeBox(g, sx + 3 * q, sext + 3 * q, box[q]);
+    return;
+  }
+  SampleReach r = *reach;  // (in registers while the boxes are made)
+  for (size_t q = q_begin; q < q_end; ++q) {
+    makeBox(g, sx + 3 * q, sext + 3 * q, box[q]);
+    r.add(box[q]);
+  }
+  *reach = r;
 }
 
 void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
@@ -624,26 +645,18 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
 
 void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                       const double* sw, const double* sv, const double* sa, const double* srho,
-                      const double* ssig, const DepositSlab* slab, KernelCounts& counts) noexcept {
-  // the window-local box of the cells the samples' boxes reach (a superset of those they add
-  // to): the grid cells' least first and greatest end, the three directions in vector lanes
-  typedef int32_t V4s __attribute__((vector_size(16)));
-  V4s first_min = {INT32_MAX, INT32_MAX, INT32_MAX, INT32_MAX}, end_max = {0, 0, 0, 0};
-  for (size_t q = 0; q < ns; ++q) {
-    const SampleBox& b = box[q];
-    if (b.outside_grid) continue;
-    V4s f, c;
-    std::memcpy(&f, b.first, sizeof f);
-    std::memcpy(&c, b.count, sizeof c);
-    f[3] = 0, c[3] = 0;  // lane 3 is padding
-    const V4s e = f + c;
-    first_min   = f < first_min ? f : first_min;
-    end_max     = e > end_max ? e : end_max;
+                      const double* ssig, const DepositSlab* slab, KernelCounts& counts,
+                      const SampleReach* reach) noexcept {
+  // the window-local box of the cells the samples' boxes reach (a superset of those they add to)
+  SampleReach found;
+  if (!reach) {
+    for (size_t q = 0; q < ns; ++q) found.add(box[q]);
+    reach = &found;
   }
   long lo[3], hi[3];
   for (int d = 0; d < 3; ++d) {
-    lo[d] = std::clamp(static_cast<long>(first_min[d]) - w.lo[d], 0L, w.nc[d]);
-    hi[d] = std::clamp(static_cast<long>(end_max[d]) - w.lo[d], lo[d], w.nc[d]);
+    lo[d] = std::clamp(static_cast<long>(reach->first[d]) - w.lo[d], 0L, w.nc[d]);
+    hi[d] = std::clamp(static_cast<long>(reach->end[d]) - w.lo[d], lo[d], w.nc[d]);
   }
   depositSlab(
       g, w, ns, sw, sv, sa, srho, ssig, slab, counts,

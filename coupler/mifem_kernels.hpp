@@ -153,13 +153,27 @@ struct SampleBox {
 /// The boxes of samples [q_begin, q_end) (centres sx, extents sext) on the grid: they depend on
 /// the grid only, not on the window, and are computed once per sampling (split over the samples
 /// for threads), instead of by every slab of depositBodySlab().
+/// With `reach`, the boxes' reach is merged into it (SampleReach::add()).
+struct SampleReach;
 void sampleBoxes(const GridGeom& g, size_t q_begin, size_t q_end, const double* sx,
-                 const double* sext, SampleBox* box) noexcept;
+                 const double* sext, SampleBox* box, SampleReach* reach = nullptr) noexcept;
 
-/// depositBodySlab() with the samples' boxes from sampleBoxes(): the same values.
+/// The grid cells the boxes of some samples (not outside the grid) reach: per direction the
+/// least first cell and the greatest end (first + count); lane 3 unused. Empty: first > end.
+struct SampleReach {
+  int32_t first[4] = {INT32_MAX, INT32_MAX, INT32_MAX, 0}, end[4] = {INT32_MIN, INT32_MIN, INT32_MIN, 0};
+  void add(const SampleBox& b) noexcept;
+  void merge(const SampleReach& o) noexcept;
+};
+
+/// depositBodySlab() with the samples' boxes from sampleBoxes(): the same values. Only the
+/// cells the boxes reach (`reach` of all ns boxes; null: found here) are zeroed and deposited
+/// into; the others get artificial volume and fraction +0 and keep their deposit lanes as they
+/// were (no kernel reads the deposit of a cell without artificial volume).
 void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                       const double* sw, const double* sv, const double* sa, const double* srho,
-                      const double* ssig, const DepositSlab* slab, KernelCounts& counts) noexcept;
+                      const double* ssig, const DepositSlab* slab, KernelCounts& counts,
+                      const SampleReach* reach = nullptr) noexcept;
 
 /// The coupling force and mass change with the background's own one-point quadrature per cell
 /// applied to the body's deposit (depositBody()): for each cell c with artificial volume V^A_c,

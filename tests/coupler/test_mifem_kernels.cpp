@@ -1302,6 +1302,23 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
         couplingForceCells(g, w4.w, 1e-6, 3e-7, nullptr);
         couplingForceCells(g, w5.w, 1e-6, 3e-7, nullptr);
         EXPECT_TRUE(sameBits(w5.force, w4.force) && sameBits(w5.dm, w4.dm)) << "axis " << axis;
+        // the reach merged from the parts' sampleBoxes() (as Mifem::sample does): the same
+        // cells zeroed and filled as with the reach found by depositBoxesSlab() itself
+        SampleReach part[3], reach;
+        pool.run([&](int t) {
+          size_t q0, q1;
+          splitRange(s3.n, t, 3, q0, q1);
+          sampleBoxes(g, q0, q1, s3.x.data(), s3.ext.data(), boxes.data(), &part[t]);
+        });
+        for (const auto& r : part) reach.merge(r);
+        SubWin w6(wb[0], wb[1]);
+        KernelCounts d6[3];
+        pool.run([&](int t) {
+          depositBoxesSlab(g, w6.w, s3.n, boxes.data(), s3.w.data(), s3.v.data(), s3.a.data(),
+                           s3.rho.data(), s3.sig.data(), &slab[t], d6[t], &reach);
+        });
+        EXPECT_TRUE(sameBits(w6.deposit, w4.deposit) && sameBits(w6.av, w4.av) &&
+                    sameBits(w6.frac, w4.frac)) << "reach, axis " << axis;
         EXPECT_EQ(d1.outside_window, d4[0].outside_window + d4[1].outside_window + d4[2].outside_window);
         EXPECT_EQ(d1.outside_grid, d4[0].outside_grid + d4[1].outside_grid + d4[2].outside_grid);
       }
