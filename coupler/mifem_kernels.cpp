@@ -440,14 +440,33 @@ template <typename Add>
   return !lost;
 }
 
-/// f(local cell) for every cell of the window in the slab (all of them without one).
+/// f(first cell of the row, i0, i1, j, k) for every row (j, k) of the window's cells in the slab
+/// (all of them without one), the row's cells [i0, i1) in the slab.
 template <typename F>
-inline void forSlabCells(const WindowView& w, const DepositSlab* slab, F&& f) {
+inline void forSlabRows(const WindowView& w, const DepositSlab* slab, F&& f) {
   long lo[3] = {0, 0, 0}, hi[3] = {w.nc[0], w.nc[1], w.nc[2]};
   if (slab) {
     const int a = slab->axis;
     lo[a] = std::clamp(slab->lo - w.lo[a], 0L, w.nc[a]);
     hi[a] = std::clamp(slab->hi - w.lo[a], lo[a], w.nc[a]);
+  }
+  for (long k = lo[2]; k < hi[2]; ++k)
+    for (long j = lo[1]; j < hi[1]; ++j) f(w.nc[0] * (j + w.nc[1] * k), lo[0], hi[0], j, k);
+}
+
+/// f(local cell) for every cell of the window in the slab (all of them without one), and of
+/// the window-local box [blo, bhi) when given.
+template <typename F>
+inline void forSlabCells(const WindowView& w, const DepositSlab* slab, F&& f,
+                         const long* blo = nullptr, const long* bhi = nullptr) {
+  long lo[3] = {0, 0, 0}, hi[3] = {w.nc[0], w.nc[1], w.nc[2]};
+  if (slab) {
+    const int a = slab->axis;
+    lo[a] = std::clamp(slab->lo - w.lo[a], 0L, w.nc[a]);
+    hi[a] = std::clamp(slab->hi - w.lo[a], lo[a], w.nc[a]);
+  }
+  if (blo) {
+    for (int d = 0; d < 3; ++d) lo[d] = std::max(lo[d], blo[d]), hi[d] = std::min(hi[d], bhi[d]);
   }
   for (long k = lo[2]; k < hi[2]; ++k)
     for (long j = lo[1]; j < hi[1]; ++j) {
@@ -507,15 +526,22 @@ void depositBody(const GridGeom& g, WindowView& w, size_t ns, const double* sx, 
 
 namespace {
 /// depositBodySlab() with the sample boxes from box_of(q, scratch) (a SampleBox&).
+/// With `touched` (window-local [lo, hi) of every cell the samples can reach: tlo, thi), only
+/// those cells' deposits are zeroed and read: every other cell's artificial volume is 0, and no
+/// kernel reads the deposit of a cell without artificial volume (couplingForceCells()).
 template <typename BoxOf>
 inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const double* __restrict sw,
                         const double* __restrict sv, const double* __restrict sa,
                         const double* __restrict srho, const double* __restrict ssig,
-                        const DepositSlab* slab, KernelCounts& counts, BoxOf&& box_of) {
-  forSlabCells(w, slab, [&](long c) {
-    w.real_state[c] = 0;
-    for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
-  });
+                        const DepositSlab* slab, KernelCounts& counts, BoxOf&& box_of,
+                        const long* tlo = nullptr, const long* thi = nullptr) {
+  forSlabCells(w, slab, [&](long c) { w.real_state[c] = 0; });
+  forSlabCells(
+      w, slab,
+      [&](long c) {
+        for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
+      },
+      tlo, thi);
   // the slab counts the samples whose centre cell, clamped to the window, it holds (the first
   // slab those outside the grid)
   const bool first_slab = !slab || slab->lo <= w.lo[slab->axis];
@@ -561,17 +587,49 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
     }
   }
   const double cell_volume = g.h[0] * g.h[1] * g.h[2];
-  forSlabCells(w, slab, [&](long c) {
-    w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
-    const double f  = w.art_volume[c] / cell_volume;
-    w.fraction[c]   = f > 1 ? 1 : f;
+  // +0 where no sample reaches (the bits of 0 / cell_volume, clamped), each cell written once
+  const long all_lo[3] = {0, 0, 0}, all_hi[3] = {w.nc[0], w.nc[1], w.nc[2]};
+  const long* blo = tlo ? tlo : all_lo;
+  const long* bhi = tlo ? thi : all_hi;
+  forSlabRows(w, slab, [&](long row, long i0, long i1, long j, long k) {
+    const bool in = j >= blo[1] && j < bhi[1] && k >= blo[2] && k < bhi[2];
+    const long a = in ? std::clamp(blo[0], i0, i1) : i1, b = in ? std::clamp(bhi[0], a, i1) : i1;
+    for (long i = i0; i < a; ++i) w.art_volume[row + i] = 0, w.fraction[row + i] = 0;
+    for (long i = a; i < b; ++i) {
+      const long c    = row + i;
+      w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
+      const double f  = w.art_volume[c] / cell_volume;
+      w.fraction[c]   = f > 1 ? 1 : f;
+    }
+    for (long i = b; i < i1; ++i) w.art_volume[row + i] = 0, w.fraction[row + i] = 0;
   });
 }
 }  // namespace
 
+void SampleReach::add(const SampleBox& b) noexcept {
+  if (b.outside_grid) return;
+  for (int d = 0; d < 3; ++d) {
+    first[d] = std::min(first[d], b.first[d]);
+    end[d]   = std::max(end[d], b.first[d] + b.count[d]);
+  }
+}
+
+void SampleReach::merge(const SampleReach& o) noexcept {
+  for (int d = 0; d < 3; ++d) first[d] = std::min(first[d], o.first[d]), end[d] = std::max(end[d], o.end[d]);
+}
+
 void sampleBoxes(const GridGeom& g, size_t q_begin, size_t q_end, const double* sx,
-                 const double* sext, SampleBox* box) noexcept {
-  for (size_t q = q_begin; q < q_end; ++q) makeBox(g, sx + 3 * q, sext + 3 * q, box[q]);
+                 const double* sext, SampleBox* box, SampleReach* reach) noexcept {
+  if (!reach) {
+    for (size_t q = q_begin; q < q_end; ++q) makeBox(g, sx + 3 * q, sext + 3 * q, box[q]);
+    return;
+  }
+  SampleReach r = *reach;  // (in registers while the boxes are made)
+  for (size_t q = q_begin; q < q_end; ++q) {
+    makeBox(g, sx + 3 * q, sext + 3 * q, box[q]);
+    r.add(box[q]);
+  }
+  *reach = r;
 }
 
 void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
@@ -587,9 +645,22 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
 
 void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                       const double* sw, const double* sv, const double* sa, const double* srho,
-                      const double* ssig, const DepositSlab* slab, KernelCounts& counts) noexcept {
-  depositSlab(g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
-              [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; });
+                      const double* ssig, const DepositSlab* slab, KernelCounts& counts,
+                      const SampleReach* reach) noexcept {
+  // the window-local box of the cells the samples' boxes reach (a superset of those they add to)
+  SampleReach found;
+  if (!reach) {
+    for (size_t q = 0; q < ns; ++q) found.add(box[q]);
+    reach = &found;
+  }
+  long lo[3], hi[3];
+  for (int d = 0; d < 3; ++d) {
+    lo[d] = std::clamp(static_cast<long>(reach->first[d]) - w.lo[d], 0L, w.nc[d]);
+    hi[d] = std::clamp(static_cast<long>(reach->end[d]) - w.lo[d], lo[d], w.nc[d]);
+  }
+  depositSlab(
+      g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
+      [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; }, lo, hi);
 }
 
 namespace {

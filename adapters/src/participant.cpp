@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <map>
@@ -39,7 +40,7 @@ struct Range3 {
 };
 
 /// Copy the sub-box `sub` of a block `block` (both global half-open ranges, x fastest) between a
-/// block-sized array and a compact sub-box array of `comps` components.
+/// block-sized array and a compact sub-box array of `comps` components (sendData).
 void gatherBox(const Range3& block, const Range3& sub, int comps, const double* full, double* out) {
   const long bx = block.hi[0] - block.lo[0], by = block.hi[1] - block.lo[1];
   const long nx = sub.hi[0] - sub.lo[0];
@@ -51,16 +52,43 @@ void gatherBox(const Range3& block, const Range3& sub, int comps, const double* 
     }
   }
 }
-void scatterBox(const Range3& block, const Range3& sub, int comps, const double* in, double* full) {
-  const long bx = block.hi[0] - block.lo[0], by = block.hi[1] - block.lo[1];
-  const long nx = sub.hi[0] - sub.lo[0];
-  for (long k = sub.lo[2]; k < sub.hi[2]; ++k) {
-    for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
-      const long dst = ((k - block.lo[2]) * by + (j - block.lo[1])) * bx + (sub.lo[0] - block.lo[0]);
-      std::memcpy(full + dst * comps, in, sizeof(double) * nx * comps);
-      in += nx * comps;
+/// What readData() tests the values it copies for: nothing (tested before), finiteness, [0, 1].
+enum class Check { None, Finite, Unit };
+
+/// n values copied and tested in one pass: the index of the first bad one, or n.
+size_t copyChecked(Check check, const double* src, double* dst, size_t n) {
+  if (check == Check::Finite) return wire::copyFinite(src, dst, n);
+  if (check == Check::Unit) return wire::copyInUnit(src, dst, n);
+  std::memcpy(dst, src, n * sizeof(double));
+  return n;
+}
+
+/// readData()'s copy: `in`, a compact array over `sub`, into the block-sized `full` with zeros
+/// elsewhere, each value of `full` written once, row by row, the copied values tested as `check`
+/// says in the same pass. The flat index in `in` of the first bad value (`full` then partly
+/// written), or SIZE_MAX.
+size_t scatterBoxZeroed(const Range3& block, const Range3& sub, int comps, const double* in,
+                        double* full, Check check) {
+  const size_t c = static_cast<size_t>(comps);
+  const size_t row = c * static_cast<size_t>(block.hi[0] - block.lo[0]);
+  const size_t a = c * static_cast<size_t>(sub.lo[0] - block.lo[0]);
+  const size_t n = c * static_cast<size_t>(sub.hi[0] - sub.lo[0]);
+  size_t q = 0;
+  for (long k = block.lo[2]; k < block.hi[2]; ++k) {
+    const bool kin = k >= sub.lo[2] && k < sub.hi[2];
+    for (long j = block.lo[1]; j < block.hi[1]; ++j, full += row) {
+      if (!kin || j < sub.lo[1] || j >= sub.hi[1]) {
+        std::fill(full, full + row, 0.0);
+        continue;
+      }
+      std::fill(full, full + a, 0.0);
+      const size_t i = copyChecked(check, in + q, full + a, n);
+      if (i < n) return q + i;
+      std::fill(full + a + n, full + row, 0.0);
+      q += n;
     }
   }
+  return SIZE_MAX;
 }
 
 /// Shape of an array of n items of `comps` components: (n) or (n, comps).
@@ -125,6 +153,9 @@ struct Participant::Impl {
   std::map<std::string, std::span<const double>> written;
   std::shared_ptr<Message> current;  // the STEP being executed
   Range3 recv_cells, recv_nodes;
+  /// arrays of `current` whose values readData() tests in its copy (or view() on its first
+  /// call): acceptStep() checked their sizes only, so the data is read once
+  std::vector<const FieldInfo*> unchecked;
   double returned_at = 0;  // when initialize/advance last returned (solver time starts)
   double step_received_at = 0, advanced_at = 0;  // the STEP came off the socket; advance() began
   bool notified = false;   // the coupler was told this rank failed or left
@@ -515,28 +546,56 @@ struct Participant::Impl {
         }
       }
     }
+    unchecked.clear();
     for (const auto& a : m->arrays()) {
       const FieldInfo* f = inField(a.name);
       if (!f) continue;
       const long expect = grid ? (f->node ? recv_nodes.count() : recv_cells.count())
                                : (f->node ? static_cast<long>(node_id.size())
                                           : static_cast<long>(element_id.size()));
-      const auto vals = m->f64(a.name, shapeOf(static_cast<uint64_t>(expect), f->comps));
-      if (std::strcmp(f->name, "node_pin_weight") == 0 ||
-          std::strcmp(f->name, "cell_artificial_fraction") == 0) {
-        for (size_t i = 0; i < vals.size(); ++i) {
-          if (!(vals[i] >= 0.0 && vals[i] <= 1.0)) {
-            fail(strf("step %lld: %s[%zu] = %g is not in [0, 1]",
-                      static_cast<long long>(m->step), f->name, i, vals[i]));
-            throw CommError(strf("%s: the coupler sent %s[%zu] = %g at step %lld, outside [0, 1]",
-                                 who().c_str(), f->name, i, vals[i],
-                                 static_cast<long long>(m->step)));
-          }
-        }
-      }
+      // the sizes here; the values (finite; the fractions and pin weights in [0, 1], which
+      // implies finite) in readData()'s copy, or at view()
+      m->f64Checked(a.name, shapeOf(static_cast<uint64_t>(expect), f->comps));
+      unchecked.push_back(f);
     }
     current = std::move(m);
     state   = State::Running;
+  }
+
+  /// Was the STEP's array `f` still to be tested (finite; unitField(): in [0, 1])? It is no
+  /// longer: the caller tests it now.
+  bool takeUnchecked(const FieldInfo* f) {
+    const auto it = std::find(unchecked.begin(), unchecked.end(), f);
+    if (it == unchecked.end()) return false;
+    unchecked.erase(it);
+    return true;
+  }
+  /// The received array `f` of `current`, as sent (no test).
+  std::span<const double> received(const FieldInfo& f) const {
+    if (!current) return {};
+    const auto* a = current->find(f.name);
+    if (!a) return {};
+    return {static_cast<const double*>(a->data), a->count()};
+  }
+  /// Must the values of the STEP's array `f` lie in [0, 1] (fractions, pin weights)?
+  static bool unitField(const FieldInfo& f) {
+    return std::strcmp(f.name, "node_pin_weight") == 0 ||
+           std::strcmp(f.name, "cell_artificial_fraction") == 0;
+  }
+  /// ERROR to the coupler and CommError: value i of the STEP's array `f` is not finite, or (a
+  /// finite value of a unitField()) not in [0, 1].
+  [[noreturn]] void badValue(const FieldInfo& f, size_t i, double v) {
+    const long long step = current ? static_cast<long long>(current->step) : 0;
+    if (std::isfinite(v)) {
+      fail(strf("step %lld: %s[%zu] = %g is not in [0, 1]", step, f.name, i, v));
+      throw CommError(strf("%s: the coupler sent %s[%zu] = %g at step %lld, outside [0, 1]",
+                           who().c_str(), f.name, i, v, step));
+    }
+    fail(strf("step %lld: %s[%zu] = %g is not finite", step, f.name, i, v));
+    throw CommError(strf("%s: the coupler sent a non-finite %s[%zu] = %g (item %zu, component %zu) "
+                         "at step %lld",
+                         who().c_str(), f.name, i, v, i / static_cast<size_t>(f.comps),
+                         i % static_cast<size_t>(f.comps), step));
   }
 
   /// Tell the coupler this rank failed (once).
@@ -754,19 +813,26 @@ bool Participant::needsTotals() const {
 }
 
 std::span<const double> Participant::view(const std::string& name) const {
-  const Impl& m = *impl_;
-  if (!m.inField(name)) {
+  Impl& m = *impl_;
+  const FieldInfo* f = m.inField(name);
+  if (!f) {
     throw UsageError(strf("Participant::view: %s does not read '%s' (it reads: %s)",
                           m.name.c_str(), name.c_str(), m.fieldList(false).c_str()));
   }
-  if (!m.current) return {};
-  const auto* a = m.current->find(name);
-  if (!a) return {};
-  return {static_cast<const double*>(a->data), a->count()};
+  const auto v = m.received(*f);
+  if (m.takeUnchecked(f)) {
+    const bool unit = Impl::unitField(*f);
+    if (unit ? !wire::allInUnit(v.data(), v.size()) : !wire::allFinite(v.data(), v.size())) {
+      size_t i = 0;
+      while (unit ? v[i] >= 0.0 && v[i] <= 1.0 : std::isfinite(v[i])) ++i;
+      m.badValue(*f, i, v[i]);
+    }
+  }
+  return v;
 }
 
 void Participant::readData(const std::string& name, std::span<double> out) const {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   m.requireState(Impl::State::Running, "readData");
   const FieldInfo* f = m.inField(name);
   if (!f) {
@@ -778,15 +844,25 @@ void Participant::readData(const std::string& name, std::span<double> out) const
     throw UsageError(strf("Participant::readData('%s'): room for %zu values, needs %ld",
                           name.c_str(), out.size(), n));
   }
-  std::fill(out.begin(), out.end(), 0.0);
-  const auto v = view(name);
-  if (v.empty()) return;
+  // the values copied and tested in one pass (acceptStep() checked the sizes)
+  const auto v      = m.received(*f);
+  const Check check = !m.takeUnchecked(f)   ? Check::None
+                      : Impl::unitField(*f) ? Check::Unit
+                                            : Check::Finite;
+  if (v.empty()) {
+    std::fill(out.begin(), out.end(), 0.0);
+    return;
+  }
+  size_t bad = SIZE_MAX;
   if (m.grid) {
     const Range3& r = f->node ? m.recv_nodes : m.recv_cells;
-    scatterBox(f->node ? m.nodeBlock() : m.block, r, f->comps, v.data(), out.data());
+    bad = scatterBoxZeroed(f->node ? m.nodeBlock() : m.block, r, f->comps, v.data(), out.data(),
+                           check);
   } else {
-    std::copy(v.begin(), v.end(), out.begin());
+    const size_t i = copyChecked(check, v.data(), out.data(), v.size());
+    if (i < v.size()) bad = i;
   }
+  if (bad != SIZE_MAX) m.badValue(*f, bad, v[bad]);
 }
 
 std::array<long, 6> Participant::receivedCells() const { return impl_->recv_cells.flat(); }

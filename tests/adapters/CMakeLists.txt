@@ -15,3 +15,8 @@ celeris_unit_test(test_wire_shm LIBS celeris_wire SOURCES test_wire_shm.cpp)
 # The direct channel (docs/protocol.md §8): switch-over and order, malformed bytes, a killed peer
 # seen through its channel, and the fallbacks to ZeroMQ.
 celeris_unit_test(test_link_channel LIBS celeris_wire SOURCES test_link_channel.cpp)
+
+# The adapter's checks of a STEP against a fake coupler (docs/protocol.md §4.1): sizes and ranges
+# on arrival, finiteness in readData()'s copy, each bad value named.
+celeris_unit_test(test_participant_step LIBS celeris_adapter celeris_wire
+                  SOURCES test_participant_step.cpp)
