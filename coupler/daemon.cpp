@@ -6,6 +6,7 @@
 #include <iterator>
 #include <chrono>
 #include <cstring>
+#include <ctime>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -33,6 +34,12 @@ using wire::Type;
 namespace flag = wire::flag;
 
 double now() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+/// This thread's CPU time, s.
+double cpuNow() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 /// Thrown to end the run: `reason` names who failed and when.
 struct Failure {
@@ -418,6 +425,10 @@ private:
   // --- steps -----------------------------------------------------------------------------------
   void sendEuler(double dt, double t, uint32_t flags, bool with_force, const Box3& reply);
   void collect(const std::string& participant, const std::string& what);
+  /// Send a STEP to `k`. A send over the direct channel wakes the participant inside the write;
+  /// the time this thread then spends off the CPU (the participant running on its core) is
+  /// counted as waiting, not as the coupler's compute (send_off_cpu_).
+  void sendStep(Rank& k, Message&& m);
   void assembleEuler(bool totals);
   void sendLagrange(double dt, double t, uint32_t flags, const std::vector<double>* force);
   void assembleLagrange(bool totals);
@@ -460,6 +471,7 @@ private:
   double last_flush_ = 0;
   std::vector<Totals> totals_;
   double inflow_mass_ = 0, inflow_momentum_[3] = {0, 0, 0}, inflow_energy_ = 0;
+  double send_off_cpu_ = 0;  ///< s off the CPU inside this STEP batch's sends
   double wall_euler_ = 0, wall_lagrange_ = 0, wall_coupler_ = 0, wall_loop_ = 0;
   std::vector<size_t> send_order_;  ///< sendEuler(): the ranks, the largest STEP first
   // the coupler's message work (building STEPs, checking and scattering DATA), part of its
@@ -712,10 +724,17 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
     m.add("reply_nodes_hi", DType::I64, {3}, rn.hi.data());
     k.awaiting = step_;
     k.data.reset();
-    link_->send(k.id, std::move(m));
-    k.step_sent = now();
+    sendStep(k, std::move(m));
   }
-  wall_pack_ += now() - t0;
+  wall_pack_ += now() - t0 - send_off_cpu_;
+  send_off_cpu_ = 0;
+}
+
+void Daemon::sendStep(Rank& k, Message&& m) {
+  const double w0 = now(), c0 = cpuNow();
+  link_->send(k.id, std::move(m));
+  k.step_sent = now();
+  send_off_cpu_ += std::max(0.0, (k.step_sent - w0) - (cpuNow() - c0));
 }
 
 void Daemon::assembleEuler(bool totals) {
@@ -877,10 +896,10 @@ void Daemon::sendLagrange(double dt, double t, uint32_t flags, const std::vector
     }
     k.awaiting = step_;
     k.data.reset();
-    link_->send(k.id, std::move(m));
-    k.step_sent = now();
+    sendStep(k, std::move(m));
   }
-  wall_pack_ += now() - t0;
+  wall_pack_ += now() - t0 - send_off_cpu_;
+  send_off_cpu_ = 0;
 }
 
 void Daemon::assembleLagrange(bool totals) {
