@@ -732,9 +732,9 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
 
 void Daemon::sendStep(Rank& k, Message&& m) {
   const double w0 = now(), c0 = cpuNow();
+  k.step_sent = w0;  // the participant may take the STEP before the write returns
   link_->send(k.id, std::move(m));
-  k.step_sent = now();
-  send_off_cpu_ += std::max(0.0, (k.step_sent - w0) - (cpuNow() - c0));
+  send_off_cpu_ += std::max(0.0, (now() - w0) - (cpuNow() - c0));
 }
 
 void Daemon::assembleEuler(bool totals) {
