@@ -1705,37 +1705,85 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         for (long i = nlo[0]; i < nhi[0]; ++i) f(row + i);
       }
   };
-  // 1. the nodes to locate: those with some body in their cells (scratch = squared distance to
-  //    the body: inf until located; -1 for the others): the nodes of every cell with a fraction
-  forNodes([&](long n) {
-    scratch[n] = -1.0;
-    weight[n]  = 0.0;
-    target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
-  });
-  const long corner[8] = {0, 1, ny, ny + 1, nz, nz + 1, nz + ny, nz + ny + 1};
-  long clo[3], chi[3];  // the cells with a node of this call
-  for (int d = 0; d < 3; ++d) clo[d] = std::max(0L, nlo[d] - 1), chi[d] = std::min(w.nc[d], nhi[d]);
-  for (long k = clo[2]; k < chi[2]; ++k) {
-    for (long j = clo[1]; j < chi[1]; ++j) {
-      const double* fr = w.fraction + sy * j + sz * k;
-      for (long i = clo[0]; i < chi[0]; ++i) {
-        if (!(fr[i] > 0)) continue;
-        const long ia = axis == 0 ? i : (axis == 1 ? j : k), base = i + ny * j + nz * k;
-        if (ia >= nlo[axis] && ia + 1 < nhi[axis]) {  // both node layers in this call's range
-          for (int c = 0; c < 8; ++c) scratch[base + corner[c]] = INFINITY;
-          continue;
+  ElementMaps el{};  // the current element's (formed when a node needs it)
+  // 1. the nodes to locate: those with some body in one of their cells (scratch = squared
+  //    distance to the body: inf until located; -1 for the others, which get weight 0, target
+  //    0 and no hint here, their only writes). Per node row the up to four cell rows around it
+  //    (a missing one repeated): a node i is to locate when cell i - 1 or cell i of one of them
+  //    has a fraction.
+  // 1b. temporal coherence (PinCache), in the same pass: a node to locate with a hint (the
+  //     alive element it lay inside at the last call) is tried there first, in node order,
+  //     each hinted element's polynomials and inverse formed once per call (cache->maps); a
+  //     node still inside it (the search's rule: clamped point within the snap) is done, the
+  //     others (moved out, outside the body now, a hint to a dead element or past the mesh) are
+  //     left to the search
+  long pending = 0;  // nodes to locate
+  int32_t* hint    = cache ? cache->elem : nullptr;
+  uint8_t* made    = nullptr;  // cache->formed, zeroed at the first hint tried
+  ElementMaps* maps = nullptr;
+  for (long k = nlo[2]; k < nhi[2]; ++k) {
+    const long gk  = w.lo[2] + k;
+    const long ka  = k > 0 ? k - 1 : k, kb = k < w.nc[2] ? k : k - 1;  // the cell planes
+    for (long j = nlo[1]; j < nhi[1]; ++j) {
+      const long gj = w.lo[1] + j, row = ny * j + nz * k;
+      const long ja = j > 0 ? j - 1 : j, jb = j < w.nc[1] ? j : j - 1;  // the cell rows
+      const double* f0 = w.fraction + sy * ja + sz * ka;
+      const double* f1 = w.fraction + sy * jb + sz * ka;
+      const double* f2 = w.fraction + sy * ja + sz * kb;
+      const double* f3 = w.fraction + sy * jb + sz * kb;
+      const double yn = g.lower[1] + gj * g.h[1], zn = g.lower[2] + gk * g.h[2];
+      auto cellOn = [&](long c) {  // cell c of the four rows, c in [0, nc[0])
+        return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
+      };
+      // the row's flags (scratch), branch-free (weight and target: in the search or step 3)
+      long on_row = 0, i = nlo[0];
+      const long ie = std::min(nhi[0], w.nc[0]);
+      if (i == 0) {
+        const bool on = cellOn(0);
+        scratch[row] = on ? INFINITY : -1.0, on_row += on, i = 1;
+      }
+      for (; i < ie; ++i) {
+        const bool on = cellOn(i - 1) | cellOn(i);
+        scratch[row + i] = on ? INFINITY : -1.0;
+        on_row += on;
+      }
+      if (i < nhi[0]) {  // the last node, i = nc[0]
+        const bool on = cellOn(i - 1);
+        scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
+      }
+      pending += on_row;
+      if (!hint || on_row == 0) continue;
+      for (long i = nlo[0]; i < nhi[0]; ++i) {
+        const long n = row + i;
+        if (!(scratch[n] > 0)) continue;
+        const int32_t e = hint[n];  // negative: past the mesh as unsigned
+        if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
+        if (!made) {
+          made = cache->formed;
+          std::fill(made, made + n_elem, 0);
+          maps = reinterpret_cast<ElementMaps*>(
+              (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+              ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
         }
-        for (int c = 0; c < 8; ++c) {
-          const long ni[3] = {i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)};
-          if (ni[axis] < nlo[axis] || ni[axis] >= nhi[axis]) continue;
-          scratch[ni[0] + ny * ni[1] + nz * ni[2]] = INFINITY;
+        ElementMaps& m = maps[e];
+        if (!made[e]) {
+          m.form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+          made[e] = 1;
+        }
+        const long gi = w.lo[0] + i;
+        const V4 xn = {g.lower[0] + gi * g.h[0], yn, zn, 0.0};
+        V4 xi;
+        double dd;
+        if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
+          scratch[n] = 0;
+          --pending;
+          ++cache->hits;
+          const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
+          for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
         }
       }
     }
   }
-  long pending = 0;  // nodes to locate
-  forNodes([&](long n) { pending += scratch[n] > 0; });
-  ElementMaps el{};  // the current element's (formed when a node needs it)
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
   //    element's box first (most are inside it: located once), then the boxes grown by delta
@@ -1781,49 +1829,6 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
                       plane[2][static_cast<long>(l[2])], 0.0};
     return anyLane3(first > r1 - wlo);
   };
-  // 1b. temporal coherence (PinCache): a node with a hint (the alive element it lay inside at
-  //     the last call) is tried there first, in node order, each hinted element's polynomials
-  //     and inverse formed once per call (cache->maps); a node still inside it (the search's
-  //     rule: clamped point within the snap) is done, the others (moved out, outside the body
-  //     now, a hint to a dead element or past the mesh) are left to the search
-  if (cache && pending > 0) {
-    int32_t* hint = cache->elem;
-    uint8_t* made = cache->formed;
-    std::fill(made, made + n_elem, 0);
-    ElementMaps* maps = reinterpret_cast<ElementMaps*>(
-        (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
-        ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
-    for (long k = nlo[2]; k < nhi[2]; ++k) {
-      const long gk = w.lo[2] + k;
-      for (long j = nlo[1]; j < nhi[1]; ++j) {
-        const long gj = w.lo[1] + j, row = ny * j + nz * k;
-        const double yn = g.lower[1] + gj * g.h[1], zn = g.lower[2] + gk * g.h[2];
-        for (long i = nlo[0]; i < nhi[0]; ++i) {
-          const long n = row + i;
-          const int32_t e = hint[n];  // negative: past the mesh as unsigned
-          if (static_cast<uint32_t>(e) >= n_elem || !(scratch[n] > 0) || (alive && !alive[e])) {
-            continue;
-          }
-          ElementMaps& m = maps[e];
-          if (!made[e]) {
-            m.form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
-            made[e] = 1;
-          }
-          const long gi = w.lo[0] + i;
-          const V4 xn = {g.lower[0] + gi * g.h[0], yn, zn, 0.0};
-          V4 xi;
-          double dd;
-          if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
-            scratch[n] = 0;
-            --pending;
-            ++cache->hits;
-            const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
-            for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
-          }
-        }
-      }
-    }
-  }
   V4 elo = {0, 0, 0, 0}, ehi = {0, 0, 0, 0};  // the largest box extents around corner 0
   const TrilinearPoly& VP = el.VP;
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
@@ -1960,7 +1965,9 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   if (plane[0] && planes == weight) {
     std::fill(weight, weight + w.nn[0] + w.nn[1] + w.nn[2], 0.0);  // the planes' scratch
   }
-  // 3. weights: 1 on or inside the surface, a smooth ramp to 0 at delta outside
+  // 3. weights (every node of the call: its only write of the weight), 1 on or inside the
+  //    surface, a smooth ramp to 0 at delta outside; target 0 for a node in no element's reach
+  //    or not to locate (the others got theirs from the hint or the search)
   forNodes([&](long n) {
     const double dist2 = scratch[n];
     if (dist2 == 0) {  // on or inside the surface: 1 - smoothstep01(0), exactly
@@ -1968,8 +1975,8 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       return;
     }
     if (cache) cache->elem[n] = -1;  // the hint: only a node inside an element
-    if (dist2 < 0) return;
-    if (!std::isfinite(dist2)) {  // in no element's reach
+    if (!(dist2 > 0) || !std::isfinite(dist2)) {  // not to locate, or in no element's reach
+      weight[n] = 0.0;
       for (int d = 0; d < 3; ++d) target[3 * n + d] = 0;
       return;
     }
