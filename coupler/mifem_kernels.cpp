@@ -1752,10 +1752,15 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
       }
       pending += on_row;
-      if (!hint || on_row == 0) continue;
       for (long i = nlo[0]; i < nhi[0]; ++i) {
         const long n = row + i;
-        if (!(scratch[n] > 0)) continue;
+        if (!(scratch[n] > 0)) {  // not to locate: its final values (step 3's)
+          weight[n] = 0.0;
+          target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
+          if (hint) hint[n] = -1;
+          continue;
+        }
+        if (!hint) continue;
         const int32_t e = hint[n];  // negative: past the mesh as unsigned
         if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
         if (!made) {
@@ -1776,6 +1781,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         double dd;
         if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
           scratch[n] = 0;
+          weight[n]  = 1.0;  // step 3's
           --pending;
           ++cache->hits;
           const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
@@ -1784,6 +1790,9 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       }
     }
   }
+  // every node of the call has its final values when none is left to locate (the seed's steady
+  // state: all inside their hinted element): no search, no step 3
+  if (pending == 0) return;
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
   //    element's box first (most are inside it: located once), then the boxes grown by delta
