@@ -1718,6 +1718,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   //     others (moved out, outside the body now, a hint to a dead element or past the mesh) are
   //     left to the search
   long pending = 0;  // nodes to locate
+  long hits    = 0;  // located by their hint (cache->hits)
   int32_t* hint    = cache ? cache->elem : nullptr;
   uint8_t* made    = nullptr;  // cache->formed, zeroed at the first hint tried
   ElementMaps* maps = nullptr;
@@ -1783,7 +1784,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
           scratch[n] = 0;
           weight[n]  = 1.0;  // step 3's
           --pending;
-          ++cache->hits;
+          ++hits;
           const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
           for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
         }
@@ -1792,6 +1793,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   }
   // every node of the call has its final values when none is left to locate (the seed's steady
   // state: all inside their hinted element): no search, no step 3
+  if (cache) cache->hits += hits;
   if (pending == 0) return;
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
