@@ -62,6 +62,7 @@ struct Rank {
   /// per answered STEP, s: delivery (sent -> off the rank's socket), acceptance (-> back in the
   /// solver), packing (advance() -> DATA sent), return (-> off the daemon's socket)
   std::vector<float> legs[4];
+  static constexpr size_t kMaxLegs = size_t(1) << 20;
   std::string bulk = "zmq";  ///< coupling.bulk as agreed at HELLO: shm or zmq
   std::string channel = "zmq";  ///< messages by the direct channel (pipe) or ZeroMQ (§8)
 };
@@ -133,6 +134,9 @@ struct Totals {
 class Daemon {
 public:
   Daemon(const scene::Scene& s, const app::Args& args) : scene_(s), args_(args) {
+    char here[256] = {0};
+    gethostname(here, sizeof(here) - 1);
+    host_ = here;
     coupling_ = *s.coupling;
     offset_   = coupling_.scheme == "css-offset";
     endpoint_ = args.option("--endpoint");
@@ -268,7 +272,8 @@ private:
             const double t[6] = {k.step_sent, c[0], c[1], c[2], c[3], now()};
             bool ordered = k.step_sent > 0;  // a data request has no solver legs: skipped
             for (int i = 0; i < 5; ++i) ordered = ordered && t[i] <= t[i + 1];
-            if (ordered) {
+            k.step_sent = 0;  // one answer per STEP sent
+            if (ordered && k.legs[0].size() < Rank::kMaxLegs) {  // the first million, ~16 MB per rank
               for (int i = 0; i < 4; ++i) {
                 k.legs[i].push_back(static_cast<float>(t[i + 1 + (i > 1)] - t[i + (i > 1)]));
               }
@@ -332,12 +337,11 @@ private:
     std::string bulk = "zmq", bulk_why;
     std::shared_ptr<wire::Segment> up, down;
     if (problem.empty() && coupling_.bulk != "zmq") {
-      char host[256] = {0};
-      gethostname(host, sizeof(host) - 1);
       if (!kv.count("shm_up_fd") || !kv.count("shm_down_fd")) {
         bulk_why = "the participant offered no shared-memory segment";
-      } else if (kv["host"] != host) {
-        bulk_why = strf("the participant runs on %s, the coupler on %s", kv["host"].c_str(), host);
+      } else if (kv["host"] != host_) {
+        bulk_why = strf("the participant runs on %s, the coupler on %s", kv["host"].c_str(),
+                        host_.c_str());
       } else {
         try {
           up   = wire::Segment::open(std::atol(kv["pid"].c_str()),
@@ -373,11 +377,7 @@ private:
     k.hello = true;
     k.pid   = kv["pid"];
     k.host  = kv["host"];
-    {
-      char here[256] = {0};
-      gethostname(here, sizeof(here) - 1);
-      k.local = k.host == here;
-    }
+    k.local = k.host == host_;
     k.bulk  = bulk;
     // the direct channel (docs/protocol.md §8): a rank on this host that offers one, over ipc
     int chan_r = -1, chan_w = -1;
@@ -428,7 +428,8 @@ private:
   /// Send a STEP to `k`. A send over the direct channel wakes the participant inside the write;
   /// the time this thread then spends off the CPU (the participant running on its core) is
   /// counted as waiting, not as the coupler's compute (send_off_cpu_).
-  void sendStep(Rank& k, Message&& m);
+  /// Returns those seconds off the CPU.
+  double sendStep(Rank& k, Message&& m);
   void assembleEuler(bool totals);
   void sendLagrange(double dt, double t, uint32_t flags, const std::vector<double>* force);
   void assembleLagrange(bool totals);
@@ -471,7 +472,7 @@ private:
   double last_flush_ = 0;
   std::vector<Totals> totals_;
   double inflow_mass_ = 0, inflow_momentum_[3] = {0, 0, 0}, inflow_energy_ = 0;
-  double send_off_cpu_ = 0;  ///< s off the CPU inside this STEP batch's sends
+  std::string host_;  ///< this host's name (a participant on it may use segments and a channel)
   double wall_euler_ = 0, wall_lagrange_ = 0, wall_coupler_ = 0, wall_loop_ = 0;
   std::vector<size_t> send_order_;  ///< sendEuler(): the ranks, the largest STEP first
   // the coupler's message work (building STEPs, checking and scattering DATA), part of its
@@ -665,6 +666,7 @@ Box3 Daemon::forceBoxes(Box3& nodes) const {
 
 void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, const Box3& reply) {
   const double t0 = now();
+  double off_cpu = 0;  // s off the CPU inside the sends (counted as waiting)
   const Box3 wcells = bg_.window, wnodes = bg_.window.nodes();
   Box3 fcells, fnodes;
   if (with_force) fcells = forceBoxes(fnodes);
@@ -724,17 +726,16 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
     m.add("reply_nodes_hi", DType::I64, {3}, rn.hi.data());
     k.awaiting = step_;
     k.data.reset();
-    sendStep(k, std::move(m));
+    off_cpu += sendStep(k, std::move(m));
   }
-  wall_pack_ += now() - t0 - send_off_cpu_;
-  send_off_cpu_ = 0;
+  wall_pack_ += now() - t0 - off_cpu;
 }
 
-void Daemon::sendStep(Rank& k, Message&& m) {
+double Daemon::sendStep(Rank& k, Message&& m) {
   const double w0 = now(), c0 = cpuNow();
   k.step_sent = w0;  // the participant may take the STEP before the write returns
   link_->send(k.id, std::move(m));
-  send_off_cpu_ += std::max(0.0, (now() - w0) - (cpuNow() - c0));
+  return std::max(0.0, (now() - w0) - (cpuNow() - c0));
 }
 
 void Daemon::assembleEuler(bool totals) {
@@ -858,6 +859,7 @@ void Daemon::assembleEuler(bool totals) {
 
 void Daemon::sendLagrange(double dt, double t, uint32_t flags, const std::vector<double>* force) {
   const double t0 = now();
+  double off_cpu = 0;
   for (size_t r = 0; r < lagrange_.size(); ++r) {
     Rank& k = rank(lagrange_[r]);
     const auto& part = body_.ranks[r];
@@ -896,10 +898,9 @@ void Daemon::sendLagrange(double dt, double t, uint32_t flags, const std::vector
     }
     k.awaiting = step_;
     k.data.reset();
-    sendStep(k, std::move(m));
+    off_cpu += sendStep(k, std::move(m));
   }
-  wall_pack_ += now() - t0 - send_off_cpu_;
-  send_off_cpu_ = 0;
+  wall_pack_ += now() - t0 - off_cpu;
 }
 
 void Daemon::assembleLagrange(bool totals) {

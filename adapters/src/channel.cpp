@@ -89,7 +89,8 @@ void closeFd(int& fd) {
 
 std::unique_ptr<ChannelOffer> ChannelOffer::create() {
   std::unique_ptr<ChannelOffer> o(new ChannelOffer);
-  if (pipe2(o->up_, O_CLOEXEC) != 0 || pipe2(o->down_, O_CLOEXEC) != 0) {
+  // non-blocking from the start: a full pipe must never block a writer holding the Link's lock
+  if (pipe2(o->up_, O_CLOEXEC | O_NONBLOCK) != 0 || pipe2(o->down_, O_CLOEXEC | O_NONBLOCK) != 0) {
     throw CommError(strf("pipe2: %s", std::strerror(errno)));
   }
   // room for a few STEPs' header frames (and any frames) without the writer waiting; best effort
@@ -118,10 +119,6 @@ void ChannelOffer::take(int& read_fd, int& write_fd) {
   down_[0] = up_[1] = -1;
   closeFd(up_[0]);
   closeFd(down_[1]);
-  for (int fd : {read_fd, write_fd}) {
-    const int fl = fcntl(fd, F_GETFL);
-    (void)fcntl(fd, F_SETFL, fl | O_NONBLOCK);
-  }
 }
 
 bool channelOffered(const std::map<std::string, std::string>& hello) {

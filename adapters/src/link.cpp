@@ -273,6 +273,8 @@ void Link::readChannel(const std::string& peer, Channel& c) {
       pending_.push_back(std::move(p));
       c.reading = false;
       c.in_beg = c.in_end = 0;
+      ::close(c.rfd);  // the peer's writes fail from now on (EPIPE), nothing piles up
+      c.rfd = -1;
       return;
     }
     if (used == 0) break;
