@@ -1,4 +1,5 @@
 #include "adapters/src/channel.hpp"
+#include "adapters/src/shm.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -139,12 +140,11 @@ void openChannel(const std::map<std::string, std::string>& hello, int& read_fd, 
       throw CommError(strf("bad channel announcement (pid '%s', %s '%s', %s '%s')",
                            get("pid").c_str(), fd_key, fd_text.c_str(), ino_key, ino_text.c_str()));
     }
-    const std::string path = strf("/proc/%ld/fd/%ld", pid, fd);
-    // O_NONBLOCK: opening a pipe's end never waits for the other side
-    const int f = ::open(path.c_str(), mode | O_NONBLOCK | O_CLOEXEC);
-    if (f < 0) throw CommError(strf("cannot open %s: %s", path.c_str(), std::strerror(errno)));
+    std::string path;
     struct stat st {};
-    if (fstat(f, &st) != 0 || !S_ISFIFO(st.st_mode) ||
+    // O_NONBLOCK: opening a pipe's end never waits for the other side
+    const int f = openPeerFd(pid, fd, mode | O_NONBLOCK, path, st);
+    if (!S_ISFIFO(st.st_mode) ||
         std::to_string(static_cast<unsigned long long>(st.st_ino)) != ino_text) {
       ::close(f);
       throw CommError(strf("%s is not the announced pipe (inode %s)", path.c_str(),

@@ -20,11 +20,13 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "adapters/src/wire.hpp"
+
 namespace celeris::wire {
 
 namespace channel {
 inline constexpr char kMagic[4]        = {'C', 'L', 'C', 'H'};
-inline constexpr uint32_t kMaxFrames   = 33;                   ///< header + 32 arrays
+inline constexpr uint32_t kMaxFrames   = kMaxArrays + 1;       ///< the header and the arrays
 inline constexpr uint64_t kMaxFrame    = uint64_t(1) << 32;    ///< bytes of one frame, at most
 inline constexpr size_t kPipeBytes     = size_t(1) << 20;      ///< F_SETPIPE_SZ asked for
 

@@ -77,17 +77,28 @@ std::shared_ptr<Segment> Segment::create(const std::string& label, size_t bytes)
   return s;
 }
 
+int openPeerFd(long pid, long fd, int flags, std::string& path, struct stat& st) {
+  path        = strf("/proc/%ld/fd/%ld", pid, fd);
+  const int f = ::open(path.c_str(), flags | O_CLOEXEC);
+  if (f < 0) throw CommError(strf("cannot open %s: %s", path.c_str(), std::strerror(errno)));
+  if (fstat(f, &st) != 0) {
+    const int err = errno;
+    ::close(f);
+    throw CommError(strf("cannot stat %s: %s", path.c_str(), std::strerror(err)));
+  }
+  return f;
+}
+
 std::shared_ptr<Segment> Segment::open(long pid, int fd, const std::string& token) {
   if (pid <= 0 || fd < 0 || token.size() != 32) {
     throw CommError(strf("bad segment announcement (pid %ld, fd %d, token of %zu characters)", pid,
                          fd, token.size()));
   }
-  const std::string path = strf("/proc/%ld/fd/%d", pid, fd);
-  std::shared_ptr<Segment> s(new Segment);
-  s->fd_ = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-  if (s->fd_ < 0) throw CommError(strf("cannot open %s: %s", path.c_str(), std::strerror(errno)));
+  std::string path;
   struct stat st {};
-  if (fstat(s->fd_, &st) != 0 || !S_ISREG(st.st_mode) ||
+  std::shared_ptr<Segment> s(new Segment);
+  s->fd_ = openPeerFd(pid, fd, O_RDWR, path, st);
+  if (!S_ISREG(st.st_mode) ||
       static_cast<size_t>(st.st_size) < kHeaderBytes) {
     throw CommError(strf("%s is not a segment", path.c_str()));
   }

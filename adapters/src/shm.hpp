@@ -13,6 +13,8 @@
 // message elsewhere, grows the segment, or falls back to frames.
 #pragma once
 
+#include <sys/stat.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -117,5 +119,10 @@ struct SegmentHold {
 
 /// 32 random hex digits.
 std::string randomToken();
+
+/// Open another process's descriptor through /proc/<pid>/fd/<fd> with `flags` (O_CLOEXEC added)
+/// and fstat it into `st`; `path` gets the path. Throws CommError naming the path when it
+/// cannot be opened or stat'ed (nothing left open).
+int openPeerFd(long pid, long fd, int flags, std::string& path, struct stat& st);
 
 }  // namespace celeris::wire

@@ -531,30 +531,12 @@ bool allInUnit(const double* v, size_t n) noexcept {
   return bad == 0;
 }
 
-size_t copyFinite(const double* src, double* dst, size_t n) noexcept {
-  // blocks of 512 values: copied and tested as allFinite() does (or-reduced exponent tests),
-  // the block's flag looked at once; the first bad index found again only on failure
-  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
-  constexpr size_t kBlock      = 512;
-  for (size_t b = 0; b < n; b += kBlock) {
-    const size_t e = std::min(n, b + kBlock);
-    uint64_t bad = 0;
-    for (size_t i = b; i < e; ++i) {
-      uint64_t bits;
-      std::memcpy(&bits, src + i, sizeof bits);
-      std::memcpy(dst + i, &bits, sizeof bits);
-      bad |= (bits & kExponent) == kExponent ? ~uint64_t(0) : uint64_t(0);
-    }
-    if (bad) {
-      size_t i = b;
-      while (std::isfinite(src[i])) ++i;
-      return i;
-    }
-  }
-  return n;
-}
-
-size_t copyInUnit(const double* src, double* dst, size_t n) noexcept {
+namespace {
+/// Copy n values, testing each with `good` (branch-free, or-reduced per block of 512 so that the
+/// loop vectorises, the block's flag looked at once): n, or the first bad index (found again
+/// only on failure).
+template <class Good>
+size_t copyTested(const double* src, double* dst, size_t n, Good good) noexcept {
   constexpr size_t kBlock = 512;
   for (size_t b = 0; b < n; b += kBlock) {
     const size_t e = std::min(n, b + kBlock);
@@ -562,15 +544,28 @@ size_t copyInUnit(const double* src, double* dst, size_t n) noexcept {
     for (size_t i = b; i < e; ++i) {
       const double v = src[i];
       dst[i] = v;
-      bad |= (v >= 0.0) & (v <= 1.0) ? uint64_t(0) : ~uint64_t(0);
+      bad |= good(v) ? uint64_t(0) : ~uint64_t(0);
     }
     if (bad) {
       size_t i = b;
-      while (src[i] >= 0.0 && src[i] <= 1.0) ++i;
+      while (good(src[i])) ++i;
       return i;
     }
   }
   return n;
+}
+}  // namespace
+
+size_t copyFinite(const double* src, double* dst, size_t n) noexcept {
+  // the exponent test of allFinite() (NaN and +-inf have every exponent bit set)
+  return copyTested(src, dst, n, [](double v) {
+    constexpr uint64_t kExponent = 0x7ff0000000000000ull;
+    return (std::bit_cast<uint64_t>(v) & kExponent) != kExponent;
+  });
+}
+
+size_t copyInUnit(const double* src, double* dst, size_t n) noexcept {
+  return copyTested(src, dst, n, [](double v) { return (v >= 0.0) & (v <= 1.0); });
 }
 
 std::span<const double> Message::f64(std::string_view name, std::vector<uint64_t> shape) const {
