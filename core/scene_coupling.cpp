@@ -60,6 +60,12 @@ SpecPtr couplingSpec() {
           "threads of the coupler's compute (sampling, deposit, traction, force), which runs "
           "while the solvers wait; 0: min(2, hardware threads). Results do not depend on it "
           "(docs/coupling.md, Performance)"),
+      opt("scheduling", oneOf({"batch", "normal"}), "batch",
+          "CPU scheduling policy the adapter gives a participant's calling thread and the "
+          "adapter's own threads (Linux): batch (SCHED_BATCH, no privilege needed): a participant "
+          "woken by the coupler's message does not preempt the coupler before it has sent the "
+          "other ranks theirs; normal: the policy is left as it is (docs/coupling.md, \"Waking "
+          "the ranks\")"),
   });
   return spec;
 }
@@ -85,6 +91,7 @@ CouplingSpec couplingFrom(const YAML::Node& n) {
   c.added_mass_factor  = n["added_mass_factor"].as<double>();
   c.guard_energy_growth = n["guard_energy_growth"].as<double>();
   c.threads            = n["threads"].as<int>();
+  c.scheduling         = n["scheduling"].as<std::string>();
   return c;
 }
 

@@ -34,6 +34,7 @@ struct CouplingSpec {
   double added_mass_factor  = 1.0;     ///< m_a = factor Z_E A dt on the wetted nodes
   double guard_energy_growth = 0.5;  ///< daemon guard: energy gained / largest mechanical energy
   int threads = 0;  ///< the coupler's compute threads; 0: min(2, hardware threads)
+  std::string scheduling = "batch";  ///< batch | normal: the participants' CPU policy (Linux)
 };
 
 struct ReferenceSpec {

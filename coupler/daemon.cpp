@@ -63,6 +63,7 @@ struct Rank {
   /// solver), packing (advance() -> DATA sent), return (-> off the daemon's socket)
   std::vector<float> legs[4];
   static constexpr size_t kMaxLegs = size_t(1) << 20;
+  double received_at = 0;  ///< the rank's clock when its last answered STEP arrived (0: none)
   std::string bulk = "zmq";  ///< coupling.bulk as agreed at HELLO: shm or zmq
   std::string channel = "zmq";  ///< messages by the direct channel (pipe) or ZeroMQ (§8)
 };
@@ -272,7 +273,8 @@ private:
             const double t[6] = {k.step_sent, c[0], c[1], c[2], c[3], now()};
             bool ordered = k.step_sent > 0;  // a data request has no solver legs: skipped
             for (int i = 0; i < 5; ++i) ordered = ordered && t[i] <= t[i + 1];
-            k.step_sent = 0;  // one answer per STEP sent
+            k.step_sent   = 0;  // one answer per STEP sent
+            k.received_at = ordered ? c[0] : 0.0;
             if (ordered && k.legs[0].size() < Rank::kMaxLegs) {  // the first million, ~16 MB per rank
               for (int i = 0; i < 4; ++i) {
                 k.legs[i].push_back(static_cast<float>(t[i + 1 + (i > 1)] - t[i + (i > 1)]));
@@ -478,6 +480,7 @@ private:
   // the coupler's message work (building STEPs, checking and scattering DATA), part of its
   // compute: wall_pack_ in sendEuler/sendLagrange, wall_unpack_ in assembleEuler/assembleLagrange
   double wall_pack_ = 0, wall_unpack_ = 0, loop_pack_ = 0, loop_unpack_ = 0;
+  std::map<std::string, std::vector<float>> start_skew_;  ///< per participant, s (collect())
   double work_euler_ = 0, work_lagrange_ = 0;
   double beta_ = 0;
   double beta_dt_ = 0, beta_z_ = 0, beta_m_ = 0;  ///< the dt, Z_E and m that beta_ was computed with
@@ -604,6 +607,18 @@ void Daemon::collect(const std::string& participant, const std::string& what) {
                 what.c_str(), coupling_.step_timeout, when().c_str());
   };
   pump(done, coupling_.step_timeout, late);
+  // how far apart the ranks' STEPs arrived (docs/coupling.md, "Waking the ranks")
+  if (ids.size() < 2) return;
+  double lo = INFINITY, hi = -INFINITY;
+  for (const auto& id : ids) {
+    Rank& k = rank(id);
+    if (!(k.received_at > 0)) return;  // a rank elsewhere, or a data request
+    lo = std::min(lo, k.received_at);
+    hi = std::max(hi, k.received_at);
+    k.received_at = 0;
+  }
+  auto& skew = start_skew_[participant];
+  if (skew.size() < Rank::kMaxLegs) skew.push_back(static_cast<float>(hi - lo));
 }
 
 namespace {
@@ -1344,6 +1359,23 @@ void Daemon::writeSummary(const std::string& status, const std::string& reason, 
     legs[k.id] = o;
   }
   timing["legs_median_us"] = legs;
+  // the spread of the STEP's arrival over a participant's co-located ranks, per exchange, µs
+  Json skews = Json::object();
+  for (auto& [part, v] : start_skew_) {
+    if (v.empty()) continue;
+    std::vector<float> s = v;
+    std::sort(s.begin(), s.end());
+    double sum = 0;
+    for (float x : s) sum += x;
+    Json o = Json::object();
+    o["median"]    = 1e6 * static_cast<double>(s[s.size() / 2]);
+    o["p90"]       = 1e6 * static_cast<double>(s[(9 * s.size()) / 10]);
+    o["mean"]      = 1e6 * sum / static_cast<double>(s.size());
+    o["max"]       = 1e6 * static_cast<double>(s.back());
+    o["exchanges"] = static_cast<double>(s.size());
+    skews[part] = o;
+  }
+  timing["start_skew_us"] = skews;
   j["timing"] = timing;
   if (link_) {
     // what the daemon's socket carried (docs/protocol.md §7): array bytes by shared segment and

@@ -2,9 +2,11 @@
 // DEALER socket whose I/O thread keeps the heartbeats going while the solver computes.
 #include "celeris/participant.hpp"
 
+#include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -216,9 +218,28 @@ struct Participant::Impl {
       throw UsageError("Participant: no coupler endpoint: pass --endpoint (the launcher does) or "
                        "set CELERIS_COUPLER_ENDPOINT");
     }
+    // before the Link: its heartbeat thread and ZeroMQ's I/O thread inherit the policy
+    if (coupling.scheduling == "batch") scheduleAsBatch();
     wire::Link::Options opt{coupling.heartbeat_interval, coupling.heartbeat_liveness};
     link = std::make_unique<wire::Link>(wire::Link::Kind::Dealer, endpoint,
                                         strf("%s:%d", name.c_str(), rank), opt);
+  }
+
+  /// coupling.scheduling: batch (docs/coupling.md, "Waking the ranks"). The coupler sends a
+  /// STEP to each rank in turn; a rank woken under the default policy may preempt the coupler
+  /// on its core before the next rank's STEP is written (measured on the seed: the second Euler
+  /// rank started 0.6-3.4 ms late in 22 of 59 steps). A SCHED_BATCH thread is never woken into
+  /// preemption; it runs as soon as a core is free. The calling thread only (Linux applies the
+  /// policy per thread; threads created afterwards inherit it); a refusal is logged, not fatal.
+  void scheduleAsBatch() {
+#ifdef SCHED_BATCH
+    sched_param none{};
+    none.sched_priority = 0;
+    if (sched_setscheduler(0, SCHED_BATCH, &none) != 0) {
+      log::warn("%s: coupling.scheduling: batch refused (%s); the policy is left as it is",
+                who().c_str(), std::strerror(errno));
+    }
+#endif
   }
 
   void requireState(State want, const char* call) const {

@@ -5,6 +5,7 @@
 // the coupler gets an ERROR saying so, and that good arrays are read into the block with zeros
 // outside the sent box (against values built independently here).
 #include <gtest/gtest.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -291,5 +292,26 @@ TEST(WireChecks, TheFusedChecksFindTheFirstBadValueAnywhere) {
     EXPECT_TRUE(celeris::wire::allInUnit(s.data(), n)) << at;
     EXPECT_EQ(celeris::wire::copyInUnit(s.data(), dst.data(), n), n) << at;
   }
+}
+// coupling.scheduling (docs/coupling.md, "Waking the ranks"): batch by default, the calling
+// thread's policy left alone with normal. Each case in a thread of its own (the policy is per
+// thread), both at once (a participant without a coupler takes a while to give up).
+TEST(ParticipantScheduling, BatchByDefaultAndNormalLeavesThePolicyAlone) {
+  int policy[2] = {-1, -1}, before[2] = {-1, -1};
+  auto make = [&](int i, std::vector<std::string> overrides) {
+    sched_param none{};  // threads inherit the policy: earlier tests' participants made it batch
+    sched_setscheduler(0, SCHED_OTHER, &none);
+    before[i] = sched_getscheduler(0);
+    celeris::Participant p("euler", kScene, 0, 1, endpoint(i ? "normal" : "batch"), overrides);
+    policy[i] = sched_getscheduler(0);
+  };
+  std::thread a(make, 0, std::vector<std::string>{});
+  std::thread b(make, 1, std::vector<std::string>{"coupling.scheduling=normal"});
+  a.join();
+  b.join();
+  EXPECT_EQ(before[0], SCHED_OTHER);
+  EXPECT_EQ(policy[0], SCHED_BATCH);
+  EXPECT_EQ(before[1], SCHED_OTHER);
+  EXPECT_EQ(policy[1], SCHED_OTHER);
 }
 }  // namespace
