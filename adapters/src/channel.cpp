@@ -16,15 +16,21 @@
 namespace celeris::wire {
 
 namespace channel {
-std::vector<uint8_t> prefix(const std::vector<zmq::message_t>& frames) {
-  std::vector<uint8_t> p(8 + 8 * frames.size());
-  std::memcpy(p.data(), kMagic, 4);
+size_t prefixInto(const std::vector<zmq::message_t>& frames, uint8_t* out) {
+  CELERIS_VERIFY(frames.size() >= 1 && frames.size() <= kMaxFrames, "1 to kMaxFrames frames");
+  std::memcpy(out, kMagic, 4);
   const uint32_t n = static_cast<uint32_t>(frames.size());
-  std::memcpy(p.data() + 4, &n, 4);
+  std::memcpy(out + 4, &n, 4);
   for (size_t i = 0; i < frames.size(); ++i) {
     const uint64_t len = frames[i].size();
-    std::memcpy(p.data() + 8 + 8 * i, &len, 8);
+    std::memcpy(out + 8 + 8 * i, &len, 8);
   }
+  return 8 + 8 * frames.size();
+}
+
+std::vector<uint8_t> prefix(const std::vector<zmq::message_t>& frames) {
+  std::vector<uint8_t> p(kMaxPrefix);
+  p.resize(prefixInto(frames, p.data()));
   return p;
 }
 

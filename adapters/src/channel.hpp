@@ -29,9 +29,13 @@ inline constexpr char kMagic[4]        = {'C', 'L', 'C', 'H'};
 inline constexpr uint32_t kMaxFrames   = kMaxArrays + 1;       ///< the header and the arrays
 inline constexpr uint64_t kMaxFrame    = uint64_t(1) << 32;    ///< bytes of one frame, at most
 inline constexpr size_t kPipeBytes     = size_t(1) << 20;      ///< F_SETPIPE_SZ asked for
+inline constexpr size_t kMaxPrefix     = 8 + 8 * kMaxFrames;   ///< bytes of a record's prefix
 
 /// The record's prefix for `frames` (magic, count, lengths): 8 + 8 n bytes.
 std::vector<uint8_t> prefix(const std::vector<zmq::message_t>& frames);
+/// The same prefix written to `out` (room for kMaxPrefix bytes; at most kMaxFrames frames):
+/// its length.
+size_t prefixInto(const std::vector<zmq::message_t>& frames, uint8_t* out);
 /// A whole record (prefix and frames): for tests and tools.
 std::vector<uint8_t> record(const std::vector<zmq::message_t>& frames);
 

@@ -1,5 +1,6 @@
 #include "adapters/src/link.hpp"
 
+#include <poll.h>
 #include <pthread.h>
 #include <sys/uio.h>
 #include <unistd.h>
@@ -46,14 +47,21 @@ bool sendAll(zmq::socket_t& s, std::vector<zmq::message_t>& frames) {
 
 zmq::message_t str(const std::string& s) { return zmq::message_t(s.data(), s.size()); }
 
-/// writev() that never raises SIGPIPE (a pipe whose reader is gone gives EPIPE instead): the
-/// signal is blocked in this thread around the call and, if the write raised it, taken back.
-ssize_t writeQuiet(int fd, const iovec* iov, int n) {
+/// writev() that never raises SIGPIPE (a pipe whose reader is gone gives EPIPE instead): unless
+/// the process ignores SIGPIPE (`ignored`: the daemon, a Python participant), the signal is
+/// blocked in this thread around the call and, if the write raised it, taken back.
+ssize_t writeQuiet(int fd, const iovec* iov, int n, bool ignored) {
+  ssize_t r;
+  if (ignored) {
+    do {
+      r = ::writev(fd, iov, n);
+    } while (r < 0 && errno == EINTR);
+    return r;
+  }
   sigset_t pipe_set, old;
   sigemptyset(&pipe_set);
   sigaddset(&pipe_set, SIGPIPE);
   pthread_sigmask(SIG_BLOCK, &pipe_set, &old);
-  ssize_t r;
   do {
     r = ::writev(fd, iov, n);
   } while (r < 0 && errno == EINTR);
@@ -66,6 +74,13 @@ ssize_t writeQuiet(int fd, const iovec* iov, int n) {
   pthread_sigmask(SIG_SETMASK, &old, nullptr);
   errno = err;
   return r;
+}
+
+/// Does the process ignore SIGPIPE?
+bool pipeSignalIgnored() {
+  struct sigaction sa {};
+  return sigaction(SIGPIPE, nullptr, &sa) == 0 && !(sa.sa_flags & SA_SIGINFO) &&
+         sa.sa_handler == SIG_IGN;
 }
 }  // namespace
 
@@ -94,6 +109,7 @@ Link::Link(Kind kind, const std::string& endpoint, const std::string& identity, 
                          kind == Kind::Router ? "bind" : "connect to", endpoint.c_str(), e.what()));
   }
   endpoint_  = bound;
+  net_fd_    = net_.get(zmq::sockopt::fd);
   next_beat_ = Clock::now();
   io_        = std::thread(&Link::beat, this);
 }
@@ -121,6 +137,9 @@ void Link::close(bool flush) {
 
 bool Link::sendNet(const std::string& peer, std::vector<zmq::message_t>& body) {
   if (closed_) return false;
+  // a send may process the socket's commands, among them the one that would have signalled its
+  // descriptor for an arriving message: the socket is read before the next wait
+  net_dirty_ = true;
   std::vector<zmq::message_t> all;
   all.reserve(body.size() + 1);
   if (kind_ == Kind::Router) all.push_back(str(peer));
@@ -140,7 +159,7 @@ void Link::reportLost(const std::string& peer, const std::string& why) {
   watched_.erase(peer);
 }
 
-void Link::drain() {
+void Link::drainNet() {
   if (closed_) return;
   std::vector<zmq::message_t> frames;
   try {
@@ -160,9 +179,15 @@ void Link::drain() {
       for (size_t i = first; i < frames.size(); ++i) p.frames.push_back(std::move(frames[i]));
       pending_.push_back(std::move(p));
     }
+    // taken until EAGAIN: from now on a message that arrives signals the socket's descriptor
+    net_dirty_ = false;
   } catch (const zmq::error_t&) {
     // the context is being terminated: nothing more will arrive
   }
+}
+
+void Link::drain() {
+  drainNet();
   for (auto& [peer, c] : channels_) {
     if (c.out_beg < c.out.size() && !flushChannel(c) && watched_.count(peer)) {
       reportLost(peer, "its channel closed (the process exited)");
@@ -174,18 +199,19 @@ void Link::drain() {
 // --- direct channels (docs/protocol.md §8) --------------------------------------------------------
 bool Link::writeChannel(Channel& c, const std::vector<zmq::message_t>& frames) {
   if (c.wfd < 0) return false;
-  const std::vector<uint8_t> pre = channel::prefix(frames);
+  uint8_t pre[channel::kMaxPrefix];
+  const size_t pre_bytes = channel::prefixInto(frames, pre);
   iovec iov[channel::kMaxFrames + 1];
   int n = 0;
-  size_t total = pre.size();
-  iov[n++] = {const_cast<uint8_t*>(pre.data()), pre.size()};
+  size_t total = pre_bytes;
+  iov[n++] = {pre, pre_bytes};
   for (const auto& f : frames) {
     iov[n++] = {const_cast<void*>(f.data()), f.size()};
     total += f.size();
   }
   size_t done = 0;
   if (c.out_beg == c.out.size()) {  // nothing queued before it: write now
-    const ssize_t r = writeQuiet(c.wfd, iov, n);
+    const ssize_t r = writeQuiet(c.wfd, iov, n, c.sigpipe_ignored);
     if (r < 0 && errno != EAGAIN) {
       ::close(c.wfd);
       c.wfd = -1;
@@ -214,7 +240,7 @@ bool Link::flushChannel(Channel& c) {
   if (c.wfd < 0) return false;
   while (c.out_beg < c.out.size()) {
     iovec v{c.out.data() + c.out_beg, c.out.size() - c.out_beg};
-    const ssize_t r = writeQuiet(c.wfd, &v, 1);
+    const ssize_t r = writeQuiet(c.wfd, &v, 1, c.sigpipe_ignored);
     if (r < 0) {
       if (errno == EAGAIN) return true;
       ::close(c.wfd);
@@ -243,9 +269,13 @@ void Link::readChannel(const std::string& peer, Channel& c) {
       }
       if (c.in.size() - c.in_end < kChunk) c.in.resize(std::max(c.in_end + kChunk, 2 * c.in.size()));
     }
-    const ssize_t r = ::read(c.rfd, c.in.data() + c.in_end, c.in.size() - c.in_end);
+    const size_t room = c.in.size() - c.in_end;
+    const ssize_t r   = ::read(c.rfd, c.in.data() + c.in_end, room);
     if (r > 0) {
       c.in_end += static_cast<size_t>(r);
+      // a short read took everything there was: no second read for its EAGAIN (what comes
+      // later, or the writer's EOF, makes the descriptor readable again for the next poll)
+      if (static_cast<size_t>(r) < room) break;
       continue;
     }
     if (r == 0) {
@@ -330,6 +360,7 @@ void Link::attachChannel(const std::string& peer, int read_fd, int write_fd) {
   Channel c;
   c.rfd           = read_fd;
   c.wfd           = write_fd;
+  c.sigpipe_ignored = pipeSignalIgnored();
   channels_[peer] = std::move(c);
 }
 
@@ -429,9 +460,14 @@ Link::Event Link::receive(int timeout_ms) {
   Pending p;
   {
     std::unique_lock<std::mutex> lock(mu_);
+    // The waits go straight to poll(2) on the socket's descriptor and the channels', and after a
+    // wake-up only what poll named is read: a message on a channel costs one read and no call
+    // into ZeroMQ (whose code and the syscalls of its first pass ran cold after every coupled
+    // step's long wait: docs/protocol.md §8, "Measured"). The socket is read until EAGAIN
+    // whenever its descriptor says so or a send may have hidden that (net_dirty_).
     while (true) {
-      drain();
       duties(Clock::now());
+      if (net_dirty_) drainNet();
       if (!pending_.empty()) {
         p = std::move(pending_.front());
         pending_.pop_front();
@@ -439,7 +475,7 @@ Link::Event Link::receive(int timeout_ms) {
       }
       const auto t = Clock::now();
       if (t >= deadline || closed_) return Event{};
-      // wait on the socket until the deadline or the next heartbeat, whichever comes first
+      // wait until the deadline or the next heartbeat, whichever comes first
       const auto until = std::min(deadline, next_beat_);
       const long wait_ms =
           until <= t ? 0
@@ -447,16 +483,38 @@ Link::Event Link::receive(int timeout_ms) {
                            std::chrono::duration_cast<std::chrono::microseconds>(until - t).count() /
                            1000) + 1;
       // the socket and every channel together: a message on a channel wakes this thread itself
-      std::vector<zmq::pollitem_t> items;
-      items.push_back({static_cast<void*>(net_), 0, ZMQ_POLLIN, 0});
+      poll_fds_.clear();
+      poll_chan_.clear();
+      poll_fds_.push_back({net_fd_, POLLIN, 0});
+      poll_chan_.push_back({nullptr, nullptr});
       for (auto& [peer, c] : channels_) {
-        if (c.reading && c.rfd >= 0) items.push_back({nullptr, c.rfd, ZMQ_POLLIN, 0});
-        if (c.out_beg < c.out.size() && c.wfd >= 0) items.push_back({nullptr, c.wfd, ZMQ_POLLOUT, 0});
+        if (c.reading && c.rfd >= 0) {
+          poll_fds_.push_back({c.rfd, POLLIN, 0});
+          poll_chan_.push_back({&peer, &c});
+        }
+        if (c.out_beg < c.out.size() && c.wfd >= 0) {
+          poll_fds_.push_back({c.wfd, POLLOUT, 0});
+          poll_chan_.push_back({&peer, &c});
+        }
       }
-      try {
-        zmq::poll(items.data(), items.size(), std::chrono::milliseconds(wait_ms));
-      } catch (const zmq::error_t&) {
-        return Event{};  // context terminated
+      const int r = ::poll(poll_fds_.data(), poll_fds_.size(), static_cast<int>(wait_ms));
+      if (r <= 0) continue;  // timeout (duties, deadline) or EINTR
+      for (size_t i = 0; i < poll_fds_.size(); ++i) {
+        const short ev = poll_fds_[i].revents;
+        if (!ev) continue;
+        if (i == 0) {
+          net_dirty_ = true;
+          continue;
+        }
+        const std::string& peer = *poll_chan_[i].peer;
+        Channel& c              = *poll_chan_[i].channel;
+        if (poll_fds_[i].events == POLLOUT) {
+          if (!flushChannel(c) && watched_.count(peer)) {
+            reportLost(peer, "its channel closed (the process exited)");
+          }
+        } else {
+          readChannel(peer, c);  // POLLIN, or POLLHUP (EOF) / POLLERR
+        }
       }
     }
   }

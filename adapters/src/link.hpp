@@ -14,6 +14,7 @@
 #include <map>
 #include <mutex>
 #include <memory>
+#include <poll.h>
 #include <string>
 #include <thread>
 #include <zmq.hpp>
@@ -98,6 +99,8 @@ private:
     std::vector<uint8_t> out;  ///< bytes not written yet, from out_beg
     size_t out_beg = 0;
     bool reading = true;  ///< false after EOF or malformed bytes (the stream cannot resync)
+    /// the process ignored SIGPIPE when the channel was attached: writes need no signal mask
+    bool sigpipe_ignored = false;
   };
   void readChannel(const std::string& peer, Channel& c);
   bool writeChannel(Channel& c, const std::vector<zmq::message_t>& frames);
@@ -105,7 +108,8 @@ private:
   void closeChannels(bool flush);
   void beat();  ///< the heartbeat thread
   // with mu_ held:
-  void drain();                      ///< everything waiting on the socket into pending_
+  void drain();                      ///< everything on the socket and the channels into pending_
+  void drainNet();                   ///< everything on the socket into pending_ (until EAGAIN)
   void duties(Clock::time_point t);  ///< heartbeats and liveness, when due
   bool sendNet(const std::string& peer, std::vector<zmq::message_t>& body);
   void reportLost(const std::string& peer, const std::string& why);
@@ -121,6 +125,16 @@ private:
   zmq::context_t ctx_;
   std::mutex mu_;  ///< the socket and the state below; held by one thread at a time
   zmq::socket_t net_;
+  int net_fd_ = -1;  ///< ZMQ_FD: readable when the socket has commands (messages) to process
+  /// The socket may hold messages its descriptor does not announce (a send processed the
+  /// command that would have signalled it): read it (until EAGAIN) before waiting on the fd.
+  bool net_dirty_ = true;
+  struct PollChannel {
+    const std::string* peer;
+    Channel* channel;
+  };
+  std::vector<pollfd> poll_fds_;         ///< receive()'s poll set: the socket, then channels
+  std::vector<PollChannel> poll_chan_;   ///< the channel of each poll_fds_ entry
   std::deque<Pending> pending_;
   std::map<std::string, Clock::time_point> watched_;  ///< peer -> last heard
   std::map<std::string, Channel> channels_;           ///< by peer

@@ -408,6 +408,7 @@ Message Message::decode(std::vector<zmq::message_t>&& frames, SegmentReader* in)
                              in_frames, frames.size() - 1));
   }
   m.frames_.reserve(in_frames);  // no reallocation: small frames keep their bytes inline
+  m.arrays_.reserve(n);
   if (!std::isfinite(m.time) || !std::isfinite(m.dt)) {
     throw ProtocolError(strf("%s header: time or dt is not finite", typeName(m.type)));
   }
