@@ -1,5 +1,7 @@
 #include "core/app.hpp"
 
+#include <csignal>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -66,6 +68,10 @@ int main(const std::string& participant, int argc, char** argv, const std::strin
          const std::function<int(const scene::Scene&, const Args&)>& body) {
   const Args args = parse(argc, argv, usage);
   const std::string exe = "celeris-" + participant;
+  // A peer or reader gone is EPIPE, never a signal: the coupler's and the solvers' writes to a
+  // closed pipe (the direct channel, docs/protocol.md §8; a log) fail instead of killing the
+  // process, and the channel's writes need no signal mask around each (adapters/src/link.cpp)
+  std::signal(SIGPIPE, SIG_IGN);
   try {
     const scene::Scene s = scene::load(args.scene_file, args.overrides);
     return body(s, args);

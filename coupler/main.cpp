@@ -1,14 +1,9 @@
 // celeris-coupler: the coupling daemon. Started by the launcher for a scene with coupling:.
 //   celeris-coupler --scene FILE --out DIR [--set k=v] --endpoint ipc://DIR/coupler.sock
-#include <csignal>
-
 #include "core/app.hpp"
 #include "coupler/daemon.hpp"
 
 int main(int argc, char** argv) {
-  // a daemon: a peer gone is EPIPE, never a signal (its channel writes then skip the signal mask
-  // around every write, adapters/src/link.cpp)
-  std::signal(SIGPIPE, SIG_IGN);
   static const std::string usage =
       "usage: celeris-coupler --scene FILE [--out DIR] [--set key.path=value ...] "
       "[--endpoint ENDPOINT]\n"
