@@ -309,3 +309,38 @@ TEST(LinkChannel, APipeThatIsNotTheAnnouncedOneIsRefused) {
   refused(garbled, "bad channel announcement");
   EXPECT_FALSE(channelOffered({{"pid", "1"}}));  // an older participant offers none
 }
+
+TEST(LinkWait, AMessageWhoseSignalASendTookIsStillReceived) {
+  // receive() waits by poll(2) on the socket's descriptor, which ZeroMQ signals once per batch of
+  // commands; a send processes those commands too, and then a message that has arrived is
+  // readable without the descriptor saying so. receive() must still return it (not wait out the
+  // timeout): after any send the socket is read before the wait (Link::net_dirty_).
+  const std::string ep = endpoint();
+  Link::Options slow;
+  slow.heartbeat_interval = 30.0;  // no heartbeat sends of its own during the test
+  Link router(Link::Kind::Router, ep, "", slow);
+  Link dealer(Link::Kind::Dealer, ep, "lagrange:0", slow);
+  Message first(Type::Data);
+  first.step = 1;
+  dealer.send("", std::move(first));
+  auto a = next(router);
+  ASSERT_EQ(a.kind, K::Message);
+  EXPECT_EQ(a.message.step, 1);
+  for (int round = 2; round < 6; ++round) {
+    Message m(Type::Data);
+    m.step = round;
+    dealer.send("", std::move(m));
+    // the message and the command announcing it reach the router's socket meanwhile
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    Message s(Type::Step);
+    s.step = round;
+    s.dt   = 1e-6;
+    router.send(a.peer, std::move(s));  // processes the socket's commands (takes the signal)
+    auto b = router.receive(2000);      // one wait: the message is there already
+    ASSERT_EQ(b.kind, K::Message) << "round " << round;
+    EXPECT_EQ(b.message.step, round);
+    auto c = next(dealer);
+    ASSERT_EQ(c.kind, K::Message);
+    EXPECT_EQ(c.message.step, round);
+  }
+}
