@@ -498,7 +498,8 @@ Link::Event Link::receive(int timeout_ms) {
         }
       }
       const int r = ::poll(poll_fds_.data(), poll_fds_.size(), static_cast<int>(wait_ms));
-      if (r <= 0) continue;  // timeout (duties, deadline) or EINTR
+      if (r < 0 && errno != EINTR) return Event{};  // as a timeout; the caller decides
+      if (r <= 0) continue;                          // timeout (duties, deadline) or EINTR
       for (size_t i = 0; i < poll_fds_.size(); ++i) {
         const short ev = poll_fds_[i].revents;
         if (!ev) continue;
