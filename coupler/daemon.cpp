@@ -65,9 +65,34 @@ struct Rank {
   static constexpr size_t kMaxLegs = size_t(1) << 20;
   std::string bulk = "zmq";  ///< coupling.bulk as agreed at HELLO: shm or zmq
   std::string channel = "zmq";  ///< messages by the direct channel (pipe) or ZeroMQ (§8)
+  /// euler: its stress is diagonal by construction (HELLO stress=diagonal, docs/protocol.md
+  /// §4.1): its DATA carries cell_stress_diagonal (cells, 3) instead of cell_stress (cells, 6)
+  bool diagonal_stress = false;
 };
 
 std::string vecText(const std::array<long, 3>& v) { return strf("(%ld, %ld, %ld)", v[0], v[1], v[2]); }
+
+/// Rows of `comps` = 3 values (xx yy zz) expanded into rows of 6 with zero shear (xy yz zx), n
+/// rows, each value tested for finiteness in the same pass (the exponent test of
+/// wire::allFinite, or-reduced without a branch): false when some value is not finite (dst
+/// then partly written).
+bool expandDiagonal(const double* src, double* dst, size_t n) noexcept {
+  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
+  uint64_t bad = 0;
+  for (size_t i = 0; i < n; ++i, src += 3, dst += 6) {
+    uint64_t b0, b1, b2;
+    std::memcpy(&b0, src, 8);
+    std::memcpy(&b1, src + 1, 8);
+    std::memcpy(&b2, src + 2, 8);
+    bad |= ((b0 & kExponent) == kExponent) | ((b1 & kExponent) == kExponent) |
+           ((b2 & kExponent) == kExponent);
+    dst[0] = src[0];
+    dst[1] = src[1];
+    dst[2] = src[2];
+    dst[3] = dst[4] = dst[5] = 0.0;
+  }
+  return bad == 0;
+}
 
 /// The first non-finite value of a received f64 array as (item, component), item = row of an
 /// (n, comps) array; {-1, -1} when every value is finite or the array is absent.
@@ -322,6 +347,11 @@ private:
                      kv["scene_file"].c_str(), scene_.hash.c_str(), scene_.file.c_str());
     } else if (it->second.hello) {
       problem = strf("%s is already registered", peer.c_str());
+    } else if (kv.count("stress") && kv["stress"] != "full" &&
+               !(kv["stress"] == "diagonal" && part == "euler")) {
+      problem = strf("HELLO says stress=%s: a participant announces stress=full, or (euler "
+                     "only) stress=diagonal when its stress has no shear by construction",
+                     kv["stress"].c_str());
     }
     if (!problem.empty()) {
       ++rejected_;
@@ -379,6 +409,7 @@ private:
     k.host  = kv["host"];
     k.local = k.host == host_;
     k.bulk  = bulk;
+    k.diagonal_stress = kv["stress"] == "diagonal";
     // the direct channel (docs/protocol.md §8): a rank on this host that offers one, over ipc
     int chan_r = -1, chan_w = -1;
     std::string chan_why;
@@ -406,7 +437,8 @@ private:
                                  {"heartbeat_interval", strf("%g", coupling_.heartbeat_interval)},
                                  {"heartbeat_liveness", strf("%d", coupling_.heartbeat_liveness)},
                                  {"bulk", bulk},
-                                 {"channel", k.channel}});
+                                 {"channel", k.channel},
+                                 {"stress", k.diagonal_stress ? "diagonal" : "full"}});
     link_->send(peer, std::move(w));
     // the WELCOME went by ZeroMQ; everything after it goes through the channel
     if (k.channel == "pipe") link_->attachChannel(peer, chan_r, chan_w);
@@ -776,10 +808,20 @@ void Daemon::assembleEuler(bool totals) {
                                        vecText(want_n.lo).c_str(), vecText(want_n.hi).c_str()));
       }
       const uint64_t nc = rc.count(), nn = rn.count();
+      // the stress as announced at HELLO: 6 components, or the diagonal 3 (expanded here, its
+      // values tested for finiteness in the same pass)
+      const bool diag         = k.diagonal_stress;
+      const char* stress_name = diag ? "cell_stress_diagonal" : "cell_stress";
+      if (m.has(diag ? "cell_stress" : "cell_stress_diagonal")) {
+        throw wire::ProtocolError(strf("DATA carries %s but the rank announced stress=%s at HELLO "
+                                       "(it must send %s)",
+                                       diag ? "cell_stress" : "cell_stress_diagonal",
+                                       diag ? "diagonal" : "full", stress_name));
+      }
       // guard: non-finite data names the cell or node, its position, the step and the time
-      for (const char* name : {"cell_stress", "cell_density", "cell_energy", "node_velocity"}) {
+      auto reject = [&](const char* name) {
         const auto [item, comp] = firstNonFinite(m, name);
-        if (item < 0) continue;
+        if (item < 0) return;
         const bool node = name[0] == 'n';
         const Box3& b   = node ? rn : rc;
         const long nx = b.hi[0] - b.lo[0], ny = b.hi[1] - b.lo[1];
@@ -794,9 +836,13 @@ void Daemon::assembleEuler(bool totals) {
                   "%s: the background's state is not finite",
                   who(k).c_str(), name, comp, val, node ? "node" : "cell", gi[0], gi[1], gi[2], x[0],
                   x[1], x[2], when().c_str()));
+      };
+      // (a diagonal rank sends no cell_stress: its cell_stress_diagonal is tested as expanded)
+      for (const char* name : {"cell_stress", "cell_density", "cell_energy", "node_velocity"}) {
+        reject(name);
       }
-      // (tested for finiteness above: firstNonFinite)
-      const auto stress = m.f64Checked("cell_stress", {nc, 6});
+      // (tested for finiteness above: firstNonFinite; a diagonal stress below)
+      const auto stress = m.f64Checked(stress_name, {nc, diag ? 3u : 6u});
       const auto dens   = m.f64Checked("cell_density", {nc});
       const auto vel    = m.f64Checked("node_velocity", {nn, 3});
       std::span<const double> energy;
@@ -809,33 +855,48 @@ void Daemon::assembleEuler(bool totals) {
         }
       }
       // scatter into the window (the part of it this rank holds), row by row, and the
-      // whole-grid arrays
+      // whole-grid arrays; a diagonal stress (3 in, 6 out) expanded with zero shear and tested
       auto scatter = [](const Box3& from, const Box3& to, int comps, const double* src,
-                        double* dst) {
+                        double* dst, int src_comps = 0) {
         const Box3 sub = from.intersect(to);
-        if (sub.empty()) return;
+        if (sub.empty()) return true;
+        const int sc = src_comps ? src_comps : comps;
         const long fx = from.hi[0] - from.lo[0], fy = from.hi[1] - from.lo[1];
         const long tx = to.hi[0] - to.lo[0], ty = to.hi[1] - to.lo[1];
-        const size_t row = static_cast<size_t>(comps) * static_cast<size_t>(sub.hi[0] - sub.lo[0]);
+        const size_t items = static_cast<size_t>(sub.hi[0] - sub.lo[0]);
+        const size_t row   = static_cast<size_t>(comps) * items;
+        bool finite = true;
         for (long kk = sub.lo[2]; kk < sub.hi[2]; ++kk)
           for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
             const long a = (sub.lo[0] - from.lo[0]) + fx * ((j - from.lo[1]) + fy * (kk - from.lo[2]));
             const long b = (sub.lo[0] - to.lo[0]) + tx * ((j - to.lo[1]) + ty * (kk - to.lo[2]));
-            std::memcpy(dst + static_cast<size_t>(comps) * b, src + static_cast<size_t>(comps) * a,
-                        row * sizeof(double));
+            if (sc == comps) {
+              std::memcpy(dst + static_cast<size_t>(comps) * b,
+                          src + static_cast<size_t>(comps) * a, row * sizeof(double));
+            } else {
+              finite &= expandDiagonal(src + 3 * a, dst + 6 * b, items);
+            }
           }
+        return finite;
       };
       if (rc == win && rn == wn && !win.empty()) {
         in_place = static_cast<long>(r);
+        if (diag && !scatter(rc, win, 6, stress.data(), bg_.cell_stress.data(), 3)) {
+          reject(stress_name);
+        }
       } else {
-        scatter(rc, win, 6, stress.data(), bg_.cell_stress.data());
+        if (!scatter(rc, win, 6, stress.data(), bg_.cell_stress.data(), diag ? 3 : 6)) {
+          reject(stress_name);
+        }
         scatter(rc, win, 1, dens.data(), bg_.cell_density.data());
         scatter(rn, wn, 3, vel.data(), bg_.node_velocity.data());
       }
       if (totals) {
         scatter(rc, grid, 1, dens.data(), bg_.all_density.data());
         scatter(rc, grid, 1, energy.data(), bg_.all_energy.data());
-        scatter(rc, grid, 6, stress.data(), bg_.all_stress.data());
+        if (!scatter(rc, grid, 6, stress.data(), bg_.all_stress.data(), diag ? 3 : 6)) {
+          reject(stress_name);
+        }
         scatter(rn, gn, 3, vel.data(), bg_.all_velocity.data());
       }
     } catch (const wire::ProtocolError& e) {
@@ -848,7 +909,10 @@ void Daemon::assembleEuler(bool totals) {
     bg_.window_data = std::move(*rank(euler_[in_place]).data);
     const Message& m = *bg_.window_data;
     const uint64_t nc = win.count(), nn = wn.count();
-    bg_.in_stress   = m.f64Checked("cell_stress", {nc, 6}).data();
+    // a diagonal stress was expanded into the window's own array above
+    if (!rank(euler_[in_place]).diagonal_stress) {
+      bg_.in_stress = m.f64Checked("cell_stress", {nc, 6}).data();
+    }
     bg_.in_density  = m.f64Checked("cell_density", {nc}).data();
     bg_.in_velocity = m.f64Checked("node_velocity", {nn, 3}).data();
   }

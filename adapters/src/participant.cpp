@@ -52,6 +52,29 @@ void gatherBox(const Range3& block, const Range3& sub, int comps, const double* 
     }
   }
 }
+/// gatherBox() of a (cells, 6) stress keeping its diagonal (xx yy zz): the participant promised a
+/// diagonal stress (setDiagonalStress); a shear component that is not 0 breaks the promise and
+/// is returned as its flat index into `full`, else SIZE_MAX.
+size_t gatherDiagonal(const Range3& block, const Range3& sub, const double* full, double* out) {
+  const long bx = block.hi[0] - block.lo[0], by = block.hi[1] - block.lo[1];
+  const long nx = sub.hi[0] - sub.lo[0];
+  for (long k = sub.lo[2]; k < sub.hi[2]; ++k) {
+    for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
+      const long src = ((k - block.lo[2]) * by + (j - block.lo[1])) * bx + (sub.lo[0] - block.lo[0]);
+      const double* s = full + 6 * src;
+      for (long i = 0; i < nx; ++i, s += 6, out += 3) {
+        if (s[3] != 0.0 || s[4] != 0.0 || s[5] != 0.0) {
+          return static_cast<size_t>(s - full) + (s[3] != 0.0 ? 3 : s[4] != 0.0 ? 4 : 5);
+        }
+        out[0] = s[0];
+        out[1] = s[1];
+        out[2] = s[2];
+      }
+    }
+  }
+  return SIZE_MAX;
+}
+
 /// What readData() tests the values it copies for: nothing (tested before), finiteness, [0, 1].
 enum class Check { None, Finite, Unit };
 
@@ -104,6 +127,8 @@ struct FieldInfo {
   bool totals_only;
 };
 constexpr FieldInfo kGridOut[] = {{"cell_stress", false, 6, false},
+                                  // in place of cell_stress once diagonal stress is agreed
+                                  {"cell_stress_diagonal", false, 3, false},
                                   {"cell_density", false, 1, false},
                                   {"node_velocity", true, 3, false},
                                   {"cell_energy", false, 1, true},
@@ -153,6 +178,13 @@ struct Participant::Impl {
   std::map<std::string, std::span<const double>> written;
   std::shared_ptr<Message> current;  // the STEP being executed
   Range3 recv_cells, recv_nodes;
+  /// grid: the DATA answering `current` (the boxes it covers; composed by replyData(), its
+  /// arrays filled in place by the solver, the names in `reply_filled`)
+  Range3 reply_cells, reply_nodes;
+  std::optional<Message> reply;
+  std::vector<const FieldInfo*> reply_filled;
+  /// setDiagonalStress(): offered at HELLO; agreed in WELCOME (stress=diagonal)
+  bool diagonal_offer = false, diagonal_stress = false;
   /// arrays of `current` whose values readData() tests in its copy (or view() on its first
   /// call): acceptStep() checked their sizes only, so the data is read once
   std::vector<const FieldInfo*> unchecked;
@@ -338,6 +370,7 @@ struct Participant::Impl {
         {"host", host},
         {"role", grid ? "grid" : "mesh"},
         {"stable_dt", strf("%.17g", stable_dt)}};
+    if (grid && diagonal_offer) kv.push_back({"stress", "diagonal"});
     if (seg_up && seg_down) {
       kv.push_back({"shm_up_fd", std::to_string(seg_up->fd())});
       kv.push_back({"shm_up_token", seg_up->token()});
@@ -393,6 +426,33 @@ struct Participant::Impl {
     link->send("", std::move(m));
   }
 
+  /// Does the DATA answering a STEP with `flags` carry the grid array `f`? (The stress in the
+  /// form agreed at HELLO; the totals arrays with TOTALS only.)
+  bool carries(const FieldInfo& f, uint32_t flags) const {
+    const bool arrays = flags & wire::flag::kReplyArrays, totals = flags & wire::flag::kTotals;
+    if (std::strcmp(f.name, diagonal_stress ? "cell_stress" : "cell_stress_diagonal") == 0) {
+      return false;
+    }
+    return f.totals_only ? totals : arrays || totals;
+  }
+  /// The boxes a grid DATA answering `request` covers: those asked for, within this block.
+  void replyBoxes(const Message& request, Range3& cells, Range3& nodes) const {
+    auto lo = request.i64("reply_cells_lo", {3}), hi = request.i64("reply_cells_hi", {3});
+    auto nlo = request.i64("reply_nodes_lo", {3}), nhi = request.i64("reply_nodes_hi", {3});
+    for (int d = 0; d < 3; ++d) {
+      cells.lo[d] = std::clamp<long>(lo[d], block.lo[d], block.hi[d]);
+      cells.hi[d] = std::clamp<long>(hi[d], cells.lo[d], block.hi[d]);
+      nodes.lo[d] = std::clamp<long>(nlo[d], block.lo[d], block.hi[d] + 1);
+      nodes.hi[d] = std::clamp<long>(nhi[d], nodes.lo[d], block.hi[d] + 1);
+    }
+  }
+  static void addReplyBoxes(Message& m, const Range3& cells, const Range3& nodes) {
+    m.add("reply_cells_lo", DType::I64, {3}, cells.lo.data());
+    m.add("reply_cells_hi", DType::I64, {3}, cells.hi.data());
+    m.add("reply_nodes_lo", DType::I64, {3}, nodes.lo.data());
+    m.add("reply_nodes_hi", DType::I64, {3}, nodes.hi.data());
+  }
+
   std::span<const double> writtenOrThrow(const FieldInfo& f) const {
     auto it = written.find(f.name);
     if (it == written.end()) {
@@ -408,7 +468,10 @@ struct Participant::Impl {
   /// names, plus stable_dt and the solver's wall time.
   void sendData(const Message& request, double wall_solve, double dt_taken) {
     if (!grid && (faces_sent != faces_version || alive_changed)) sendMesh();
-    Message m = link->compose("", Type::Data);
+    // the DATA replyData() composed for this very STEP, its arrays already filled
+    const bool reply_ready = reply && &request == current.get();
+    Message m = reply_ready ? std::move(*reply) : link->compose("", Type::Data);
+    if (reply_ready) reply.reset();
     m.step  = request.step;
     m.time  = request.time + dt_taken;
     m.dt    = dt_taken;
@@ -418,25 +481,35 @@ struct Participant::Impl {
     if (arrays || totals) {
       if (grid) {
         Range3 cells, nodes;
-        auto lo = request.i64("reply_cells_lo", {3}), hi = request.i64("reply_cells_hi", {3});
-        auto nlo = request.i64("reply_nodes_lo", {3}), nhi = request.i64("reply_nodes_hi", {3});
-        for (int d = 0; d < 3; ++d) {
-          cells.lo[d] = std::clamp<long>(lo[d], block.lo[d], block.hi[d]);
-          cells.hi[d] = std::clamp<long>(hi[d], cells.lo[d], block.hi[d]);
-          nodes.lo[d] = std::clamp<long>(nlo[d], block.lo[d], block.hi[d] + 1);
-          nodes.hi[d] = std::clamp<long>(nhi[d], nodes.lo[d], block.hi[d] + 1);
-        }
-        m.add("reply_cells_lo", DType::I64, {3}, cells.lo.data());
-        m.add("reply_cells_hi", DType::I64, {3}, cells.hi.data());
-        m.add("reply_nodes_lo", DType::I64, {3}, nodes.lo.data());
-        m.add("reply_nodes_hi", DType::I64, {3}, nodes.hi.data());
+        replyBoxes(request, cells, nodes);
+        if (!reply_ready) addReplyBoxes(m, cells, nodes);
         for (const auto& f : kGridOut) {
-          if (f.totals_only && !totals) continue;
-          if (!f.totals_only && !arrays && !totals) continue;
-          const auto src = writtenOrThrow(f);
+          if (!carries(f, request.flags)) continue;
+          if (reply_ready && std::find(reply_filled.begin(), reply_filled.end(), &f) !=
+                                 reply_filled.end()) {
+            continue;  // filled in place by the solver (replyData)
+          }
           const Range3& r = f.node ? nodes : cells;
+          const Range3 from = f.node ? nodeBlock() : block;
           double* dst = m.addF64(f.name, shapeOf(static_cast<uint64_t>(r.count()), f.comps));
-          if (r.count() > 0) gatherBox(f.node ? nodeBlock() : block, r, f.comps, src.data(), dst);
+          if (std::strcmp(f.name, "cell_stress_diagonal") == 0 && !written.count(f.name)) {
+            // the diagonal of a written 6-component stress, its promise (zero shear) tested
+            auto it = written.find("cell_stress");
+            if (it == written.end()) writtenOrThrow(f);
+            const size_t bad = r.count() > 0 ? gatherDiagonal(from, r, it->second.data(), dst)
+                                             : SIZE_MAX;
+            if (bad != SIZE_MAX) {
+              fail(strf("%s broke its diagonal stress: cell_stress[%zu] = %g", who().c_str(), bad,
+                        it->second[bad]));
+              throw UsageError(strf("Participant: %s announced a diagonal stress "
+                                    "(setDiagonalStress) but cell_stress[%zu] (cell %zu, "
+                                    "component %zu) = %g is a non-zero shear component",
+                                    who().c_str(), bad, bad / 6, bad % 6, it->second[bad]));
+            }
+            continue;
+          }
+          const auto src = writtenOrThrow(f);
+          if (r.count() > 0) gatherBox(from, r, f.comps, src.data(), dst);
         }
       } else {
         for (const auto& f : kMeshOut) {
@@ -535,6 +608,18 @@ struct Participant::Impl {
       recv_cells.hi = get("cells_hi");
       recv_nodes.lo = get("nodes_lo");
       recv_nodes.hi = get("nodes_hi");
+      reply.reset();
+      reply_filled.clear();
+      reply_cells = reply_nodes = Range3{};
+      if (m->flags & (wire::flag::kReplyArrays | wire::flag::kTotals)) {
+        try {
+          replyBoxes(*m, reply_cells, reply_nodes);
+        } catch (const wire::ProtocolError& e) {
+          fail(strf("step %lld: %s", static_cast<long long>(m->step), e.what()));
+          throw CommError(strf("%s: the coupler sent a STEP without its reply boxes: %s",
+                               who().c_str(), e.what()));
+        }
+      }
       for (int d = 0; d < 3; ++d) {
         if (recv_cells.lo[d] < block.lo[d] || recv_cells.hi[d] > block.hi[d] ||
             recv_nodes.lo[d] < block.lo[d] || recv_nodes.hi[d] > block.hi[d] + 1) {
@@ -785,6 +870,8 @@ void Participant::initialize() {
       throw StopRequest("the coupler stopped the run: " + ev.message.text);
     }
     if (ev.message.type == Type::Welcome) {
+      // stress=diagonal agreed (an older coupler sends no such key: full stress)
+      m.diagonal_stress = m.diagonal_offer && ev.message.keyValues()["stress"] == "diagonal";
       m.useSegments(ev.message);
       m.useChannel(ev.message);
       break;
@@ -864,6 +951,57 @@ void Participant::readData(const std::string& name, std::span<double> out) const
   }
   if (bad != SIZE_MAX) m.badValue(*f, bad, v[bad]);
 }
+
+void Participant::setDiagonalStress() {
+  Impl& m = *impl_;
+  m.requireState(Impl::State::Created, "setDiagonalStress");
+  if (!m.grid) {
+    throw UsageError("Participant::setDiagonalStress: only the euler (grid) participant sends a "
+                     "cell stress");
+  }
+  m.diagonal_offer = true;
+}
+
+bool Participant::diagonalStress() const { return impl_->diagonal_stress; }
+
+std::span<double> Participant::replyData(const std::string& name) {
+  Impl& m = *impl_;
+  m.requireState(Impl::State::Running, "replyData");
+  if (!m.grid) throw UsageError("Participant::replyData: only the euler (grid) participant has it");
+  const FieldInfo* f = m.outField(name);
+  if (!f) {
+    throw UsageError(strf("Participant::replyData: %s does not write '%s' (it writes: %s)",
+                          m.name.c_str(), name.c_str(), m.fieldList(true).c_str()));
+  }
+  const bool diag_name = std::strcmp(f->name, "cell_stress_diagonal") == 0;
+  if ((diag_name && !m.diagonal_stress) ||
+      (std::strcmp(f->name, "cell_stress") == 0 && m.diagonal_stress)) {
+    throw UsageError(strf("Participant::replyData('%s'): the coupler %s a diagonal stress: fill "
+                          "'%s'",
+                          name.c_str(), m.diagonal_stress ? "agreed to" : "did not agree to",
+                          m.diagonal_stress ? "cell_stress_diagonal" : "cell_stress"));
+  }
+  if (!m.carries(*f, m.current->flags)) return {};
+  for (const FieldInfo* g : m.reply_filled) {
+    if (g == f) {
+      const auto* a = m.reply->find(f->name);
+      return {static_cast<double*>(const_cast<void*>(a->data)), a->count()};
+    }
+  }
+  if (!m.reply) {
+    m.reply.emplace(m.link->compose("", Type::Data));
+    Impl::addReplyBoxes(*m.reply, m.reply_cells, m.reply_nodes);
+  }
+  const Range3& r = f->node ? m.reply_nodes : m.reply_cells;
+  const uint64_t n = static_cast<uint64_t>(r.count());
+  double* dst = m.reply->addF64(f->name, shapeOf(n, f->comps));
+  m.reply_filled.push_back(f);
+  m.written.erase(f->name);  // from now on sent as filled: a stale span is never gathered
+  return {dst, n * static_cast<size_t>(f->comps)};
+}
+
+std::array<long, 6> Participant::replyCells() const { return impl_->reply_cells.flat(); }
+std::array<long, 6> Participant::replyNodes() const { return impl_->reply_nodes.flat(); }
 
 std::array<long, 6> Participant::receivedCells() const { return impl_->recv_cells.flat(); }
 std::array<long, 6> Participant::receivedNodes() const { return impl_->recv_nodes.flat(); }

@@ -7,7 +7,10 @@
 #include <mpi.h>
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <vector>
 
 #include "celeris/participant.hpp"
@@ -43,24 +46,35 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
   solver.setArtificialFraction(alpha.data());
   const Totals start = solver.totals();
 
-  auto refresh = [&](bool with_totals) {
+  // the conservation arrays and totals (docs/protocol.md §4.3), on the steps that send them
+  auto refreshTotals = [&] {
+    solver.nodeMass(mass.data());
+    solver.cellField("energy", energy);
+    const Totals t = solver.totals(true);
+    const Ledger l = solver.ledgerTotal();
+    totals = {t.mass,       t.momentum[0], t.momentum[1], t.momentum[2], t.internal, t.kinetic,
+              l.mass,       l.momentum[0], l.momentum[1], l.momentum[2], l.energy};
+  };
+  // the initial state, whole block (the coupler's data request inside initialize())
+  auto refresh = [&] {
     solver.cellStress(stress.data());
     solver.cellDensity(density.data());
     solver.nodeVelocity(velocity.data());
-    solver.nodeMass(mass.data());
-    solver.cellField("energy", energy);
-    if (with_totals) {
-      const Totals t = solver.totals(true);
-      const Ledger l = solver.ledgerTotal();
-      totals = {t.mass,       t.momentum[0], t.momentum[1], t.momentum[2], t.internal, t.kinetic,
-                l.mass,       l.momentum[0], l.momentum[1], l.momentum[2], l.energy};
-    }
+    refreshTotals();
   };
 
   Participant p("euler", scene, solver.rank(), solver.size(), args.option("--endpoint"));
   p.setGrid({b.cell_lo[0], b.cell_lo[1], b.cell_lo[2]}, {b.cell_hi[0], b.cell_hi[1], b.cell_hi[2]});
+  // CELERIS_EULER_REPLY=gather: the way before 2026-12-17, for comparisons -- every step the
+  // whole block's arrays copied for writeData() and the adapter gathering the reply window from
+  // them, the stress always with 6 components
+  const char* reply_env = std::getenv("CELERIS_EULER_REPLY");
+  const bool gather     = reply_env && std::strcmp(reply_env, "gather") == 0;
+  // without strength or tensor viscosity the stress is -(p + q_d) on the diagonal, its shear 0
+  // by construction: the DATA carries 3 components per cell instead of 6 (docs/protocol.md)
+  if (solver.diagonalStress() && !gather) p.setDiagonalStress();
   const double dt0 = solver.stableDt();
-  refresh(true);
+  refresh();
   auto writeAll = [&] {
     p.writeData("cell_stress", stress);
     p.writeData("cell_density", density);
@@ -71,6 +85,62 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
   };
   p.setStableTimeStep(dt0);
   writeAll();
+  // Each step the solver writes the coupler's reply window straight into the DATA's arrays (in
+  // the shared segment): no block-sized copies, no gather at advance(). Local boxes of the
+  // reply's global ranges.
+  auto local = [](const std::array<long, 6>& g, const std::array<int, 3>& lo) {
+    Range3 r;
+    for (int d = 0; d < 3; ++d) {
+      r.lo[d] = static_cast<int>(g[d] - lo[d]);
+      r.hi[d] = static_cast<int>(g[3 + d] - lo[d]);
+    }
+    return r;
+  };
+  // s, the reply's arrays filled (the Euler side's part of the exchange): wall, and this
+  // thread's CPU time (the same without the load's preemptions)
+  double reply_time = 0, reply_cpu = 0;
+  auto cpuNow = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  auto fillReply = [&] {
+    const auto t0 = Clock::now();
+    const double c0 = cpuNow();
+    if (gather) {
+      solver.cellStress(stress.data());
+      solver.cellDensity(density.data());
+      solver.nodeVelocity(velocity.data());
+      solver.nodeMass(mass.data());
+      solver.cellField("energy", energy);
+      reply_time += std::chrono::duration<double>(Clock::now() - t0).count();
+      reply_cpu += cpuNow() - c0;
+      if (p.needsTotals()) refreshTotals();
+      writeAll();
+      return;
+    }
+    const Range3 rc = local(p.replyCells(), b.cell_lo), rn = local(p.replyNodes(), b.node_lo);
+    if (p.diagonalStress()) {
+      const auto s = p.replyData("cell_stress_diagonal");
+      if (!s.empty()) solver.cellStressDiagonal(s.data(), rc);
+    } else {
+      const auto s = p.replyData("cell_stress");
+      if (!s.empty()) solver.cellStress(s.data(), rc);
+    }
+    const auto d = p.replyData("cell_density");
+    if (!d.empty()) solver.cellDensity(d.data(), rc);
+    const auto v = p.replyData("node_velocity");
+    if (!v.empty()) solver.nodeVelocity(v.data(), rn);
+    reply_time += std::chrono::duration<double>(Clock::now() - t0).count();
+    reply_cpu += cpuNow() - c0;
+    if (p.needsTotals()) {
+      // whole block (the coupler asks for it on totals steps), rarely: through writeData
+      refreshTotals();
+      p.writeData("cell_energy", energy);
+      p.writeData("node_mass", mass);
+      p.writeData("totals", totals);
+    }
+  };
 
   int snapshot       = 0;
   double output_time = out.write(solver, snapshot++);
@@ -95,8 +165,8 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
       const auto t0   = Clock::now();
       solver.step(dt);
       const double next_dt = solver.stableDt();
-      refresh(p.needsTotals());
       solve_time += std::chrono::duration<double>(Clock::now() - t0).count();
+      fillReply();
       log::setStep(solver.steps());
       if (solver.time() >= next_out * (1 - 1e-12) || solver.time() >= t_end * (1 - 1e-12)) {
         output_time += out.write(solver, snapshot++);
@@ -106,11 +176,15 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
                   solver.limiterText().c_str());
       }
       p.setStableTimeStep(next_dt);
-      writeAll();
       p.advance(dt);
     }
     p.finalize();
   });
+  const double per = solver.steps() > 0 ? 1e6 / static_cast<double>(solver.steps()) : 0.0;
+  log::info("rank %d: the DATA's arrays filled (%s) in %.3f s over %ld steps (%.1f us a step, "
+            "%.1f us of CPU; totals apart)",
+            solver.rank(), gather ? "gather: whole block copied" : "in place", reply_time,
+            solver.steps(), per * reply_time, per * reply_cpu);
   const std::string& status = end.status;
   const std::string& reason = end.reason;
   const Totals end_real = solver.totals(true);

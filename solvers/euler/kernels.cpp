@@ -406,6 +406,48 @@ void tensorViscousStress(const Layout& L, long cell, const Geometry& g, double m
   out[5] = 0.5 * mu * (gr[2][0] + gr[0][2]);
 }
 
+void tensorStressRow(const Layout& L, long cell, long n, const Geometry& g, const double* mu,
+                     const double* p, const double* const v[3], double* out) noexcept {
+  const auto o = L.cellNodes();
+  const double dx = g.dx[0], dy = g.dx[1], dz = g.dx[2];
+  // chunks of cells computed component by component (contiguous in x: vectorised), then
+  // interleaved into (cells, 6)
+  constexpr long kChunk = 64;
+  alignas(64) double t[6][kChunk];
+  for (long i0 = 0; i0 < n; i0 += kChunk) {
+    const long m = std::min(kChunk, n - i0);
+    const long c0 = cell + i0;
+    double gr[3][3][kChunk];
+    #pragma GCC unroll 3
+    for (int a = 0; a < 3; ++a) {
+      const double* __restrict va = v[a] + c0;
+      for (long i = 0; i < m; ++i) {
+        const double n0 = va[i + o[0]], n1 = va[i + o[1]], n2 = va[i + o[2]], n3 = va[i + o[3]];
+        const double n4 = va[i + o[4]], n5 = va[i + o[5]], n6 = va[i + o[6]], n7 = va[i + o[7]];
+        // jumps(), then / dx_b (tensorViscousStress)
+        gr[a][0][i] = (0.25 * ((n1 + n3 + n5 + n7) - (n0 + n2 + n4 + n6))) / dx;
+        gr[a][1][i] = (0.25 * ((n2 + n3 + n6 + n7) - (n0 + n1 + n4 + n5))) / dy;
+        gr[a][2][i] = (0.25 * ((n4 + n5 + n6 + n7) - (n0 + n1 + n2 + n3))) / dz;
+      }
+    }
+    const double* __restrict mc = mu + c0;
+    const double* __restrict pc = p + c0;
+    for (long i = 0; i < m; ++i) {
+      const double u = mc[i];
+      t[0][i] = u * gr[0][0][i] - pc[i];
+      t[1][i] = u * gr[1][1][i] - pc[i];
+      t[2][i] = u * gr[2][2][i] - pc[i];
+      t[3][i] = 0.5 * u * (gr[0][1][i] + gr[1][0][i]);
+      t[4][i] = 0.5 * u * (gr[1][2][i] + gr[2][1][i]);
+      t[5][i] = 0.5 * u * (gr[2][0][i] + gr[0][2][i]);
+    }
+    double* __restrict q = out + 6 * i0;
+    for (long i = 0; i < m; ++i, q += 6) {
+      for (int k = 0; k < 6; ++k) q[k] = t[k][i];
+    }
+  }
+}
+
 DtResult dtKernel(const Layout& L, const Range3& r, const Geometry& g, const bool active[3],
                   const double* const v[3], const double* rho, const double* c,
                   const double* const q[3], const double* mu, double tensor_kappa,

@@ -134,6 +134,11 @@ void nodeForce(const Layout& L, long node, const StepConstants& k, const CellSta
 /// The viscous stress of the tensor viscosity in a cell, mu sym(grad v) (xx yy zz xy yz zx).
 void tensorViscousStress(const Layout& L, long cell, const Geometry& g, double mu,
                          const double* const v[3], double out[6]) noexcept;
+/// The stress of `n` consecutive cells along x from `cell` with the tensor viscosity and no
+/// strength: mu sym(grad v) - p I, 6 per cell into `out` -- tensorViscousStress() then minus p,
+/// the same operations in the same order (bit for bit), over a row at a time (vectorised).
+void tensorStressRow(const Layout& L, long cell, long n, const Geometry& g, const double* mu,
+                     const double* p, const double* const v[3], double* out) noexcept;
 
 /// Corrector: e^{n+1}, rho_L with the time-centred velocity (u + v)/2; deviator update (Jaumann
 /// rate, radial return) with strength. Returns the number of cells with a bad state.

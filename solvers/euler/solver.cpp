@@ -1234,21 +1234,36 @@ void Solver::setInterfaceVelocity(const double* w, const double* vt) {
   ext_pin_ = true;
 }
 
-void Solver::cellStress(double* out) {
+void Solver::cellStress(double* out) { cellStress(out, L_.cells()); }
+
+void Solver::cellStress(double* out, const Range3& b) {
   if (!fresh_) refreshEos();
   const double* v[3] = {f_.v[0].data(), f_.v[1].data(), f_.v[2].data()};
+  if (visc_.tensor && !strength_) {
+    // the common case a row at a time (the same values as below, vectorised)
+    const long nx = b.hi[0] - b.lo[0];
+    if (nx <= 0) return;
+    for (int k = b.lo[2]; k < b.hi[2]; ++k) {
+      for (int j = b.lo[1]; j < b.hi[1]; ++j, out += 6 * nx) {
+        tensorStressRow(L_, L_.idx(b.lo[0], j, k), nx, g_, f_.mu.data(), f_.p.data(), v, out);
+      }
+    }
+    return;
+  }
+  const double* p = f_.p.data();
+  const double* q[3] = {f_.q[0].data(), f_.q[1].data(), f_.q[2].data()};
   long m = 0;
-  for (int k = 0; k < L_.n[2]; ++k) {
-    for (int j = 0; j < L_.n[1]; ++j) {
-      for (int i = 0; i < L_.n[0]; ++i, ++m) {
+  for (int k = b.lo[2]; k < b.hi[2]; ++k) {
+    for (int j = b.lo[1]; j < b.hi[1]; ++j) {
+      for (int i = b.lo[0]; i < b.hi[0]; ++i, ++m) {
         const long c     = L_.idx(i, j, k);
         const double phi = void_ ? f_.phi[c] : 1.0;
         double* o        = out + 6 * m;
         if (visc_.tensor) {
           tensorViscousStress(L_, c, g_, f_.mu[c], v, o);  // mu sym(grad v)
-          for (int d = 0; d < 3; ++d) o[d] -= f_.p[c];
+          for (int d = 0; d < 3; ++d) o[d] -= p[c];
         } else {
-          for (int d = 0; d < 3; ++d) o[d] = -(f_.p[c] + f_.q[d][c]);
+          for (int d = 0; d < 3; ++d) o[d] = -(p[c] + q[d][c]);
           o[3] = o[4] = o[5] = 0.0;
         }
         if (strength_) {
@@ -1259,21 +1274,56 @@ void Solver::cellStress(double* out) {
   }
 }
 
-void Solver::cellDensity(double* out) const {
-  long m = 0;
-  for (int k = 0; k < L_.n[2]; ++k) {
-    for (int j = 0; j < L_.n[1]; ++j) {
-      for (int i = 0; i < L_.n[0]; ++i) out[m++] = f_.rho[L_.idx(i, j, k)];
+void Solver::cellStressDiagonal(double* out, const Range3& b) {
+  if (!diagonalStress()) {
+    throw InputError("Solver::cellStressDiagonal: this run's stress has shear components "
+                     "(strength or tensor viscosity); use cellStress()");
+  }
+  if (!fresh_) refreshEos();
+  const double* p = f_.p.data();
+  const double* qx = f_.q[0].data();
+  const double* qy = f_.q[1].data();
+  const double* qz = f_.q[2].data();
+  for (int k = b.lo[2]; k < b.hi[2]; ++k) {
+    for (int j = b.lo[1]; j < b.hi[1]; ++j) {
+      const long c0 = L_.idx(0, j, k);
+      for (int i = b.lo[0]; i < b.hi[0]; ++i, out += 3) {
+        const long c = c0 + i;
+        out[0] = -(p[c] + qx[c]);
+        out[1] = -(p[c] + qy[c]);
+        out[2] = -(p[c] + qz[c]);
+      }
     }
   }
 }
 
-void Solver::nodeVelocity(double* out) const {
-  long m = 0;
-  for (int k = 0; k <= L_.n[2]; ++k) {
-    for (int j = 0; j <= L_.n[1]; ++j) {
-      for (int i = 0; i <= L_.n[0]; ++i, ++m) {
-        for (int d = 0; d < 3; ++d) out[3 * m + d] = f_.v[d][L_.idx(i, j, k)];
+void Solver::cellDensity(double* out) const { cellDensity(out, L_.cells()); }
+
+void Solver::cellDensity(double* out, const Range3& b) const {
+  const long nx = b.hi[0] - b.lo[0];
+  if (nx <= 0) return;
+  for (int k = b.lo[2]; k < b.hi[2]; ++k) {
+    for (int j = b.lo[1]; j < b.hi[1]; ++j, out += nx) {
+      const double* src = f_.rho.data() + L_.idx(b.lo[0], j, k);
+      std::copy(src, src + nx, out);
+    }
+  }
+}
+
+void Solver::nodeVelocity(double* out) const { nodeVelocity(out, L_.nodes()); }
+
+void Solver::nodeVelocity(double* out, const Range3& b) const {
+  const double* vx = f_.v[0].data();
+  const double* vy = f_.v[1].data();
+  const double* vz = f_.v[2].data();
+  for (int k = b.lo[2]; k < b.hi[2]; ++k) {
+    for (int j = b.lo[1]; j < b.hi[1]; ++j) {
+      const long c0 = L_.idx(0, j, k);
+      for (int i = b.lo[0]; i < b.hi[0]; ++i, out += 3) {
+        const long c = c0 + i;
+        out[0] = vx[c];
+        out[1] = vy[c];
+        out[2] = vz[c];
       }
     }
   }

@@ -123,6 +123,19 @@ public:
   void cellDensity(double* out) const;           ///< kg/m^3
   void nodeVelocity(double* out) const;          ///< 3 per owned node, m/s
   void nodeMass(double* out) const;              ///< kg
+  /// The same over a box of owned cells (nodes: of owned nodes) in local indices, x fastest:
+  /// a coupled driver writes the coupler's reply window straight into the DATA's arrays.
+  void cellStress(double* out, const Range3& cells);
+  void cellDensity(double* out, const Range3& cells) const;
+  void nodeVelocity(double* out, const Range3& nodes) const;
+  /// Is every cell's stress diagonal by construction, its shear components identically 0?
+  /// True without a strength model (no deviatoric stress) and with the scalar-per-direction
+  /// artificial viscosity (-(p + q_d) on the diagonal only); false with tensor viscosity
+  /// (mu sym(grad v) has shear) or strength. A property of the model, not of the values.
+  bool diagonalStress() const { return !strength_ && !visc_.tensor; }
+  /// The diagonal xx yy zz of cellStress() over `cells`, 3 per cell (the same values, bit for
+  /// bit). Precondition: diagonalStress() (else UsageError-like InputError).
+  void cellStressDiagonal(double* out, const Range3& cells);
   void enableArtificialFraction();
   bool hasArtificialFraction() const { return !f_.artificial.empty(); }
   void setArtificialFraction(const double* alpha);  ///< 1 per owned cell

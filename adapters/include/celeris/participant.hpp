@@ -114,6 +114,17 @@ public:
   /// stay valid and unchanged until the next initialize()/advance() returns.
   /// Precondition: the size matches this rank's block or mesh.
   void writeData(const std::string& name, std::span<const double> values);
+  /// Grid participant, before initialize(): this solver's cell stress is diagonal by
+  /// construction -- its shear components are identically 0 whatever the state (no strength
+  /// model, a per-direction scalar viscosity) -- a property of the model, never of the values.
+  /// Offered at HELLO (docs/protocol.md §4.1); when the coupler agrees (diagonalStress()), the
+  /// DATA carries cell_stress_diagonal (3/cell: xx yy zz) instead of cell_stress (6/cell). A
+  /// cell_stress written with writeData() is then sent as its diagonal, and its shear
+  /// components must be 0 (UsageError otherwise, at the send).
+  void setDiagonalStress();
+  /// After initialize(): the coupler agreed to setDiagonalStress(): fill
+  /// replyData("cell_stress_diagonal"), not "cell_stress".
+  bool diagonalStress() const;
   /// Registration, mesh exchange, initial data; returns when the first step is known.
   /// Preconditions: setGrid or setMesh (+ setSurface), setStableTimeStep, and the initial
   /// writeData of every array the participant writes.
@@ -143,6 +154,20 @@ public:
   /// Shared ownership of the buffers behind view(): a binding that holds it keeps its views valid
   /// past advance().
   std::shared_ptr<const void> viewOwner() const;
+  /// Grid participant, while ongoing(), before advance(): the DATA array `name` that will answer
+  /// this step, over replyCells() (cell arrays) or replyNodes() (node arrays), x fastest, to be
+  /// filled in place by the solver -- it lies in the shared segment, so advance() sends it
+  /// without gathering or copying anything. Empty when this step's reply does not carry `name`
+  /// (cell_energy and node_mass outside needsTotals()) or its box is empty. A name asked for so
+  /// is sent as filled (no longer from writeData(), whose span for it is forgotten: a later
+  /// step must fill it again or write it again). Names: those writeData() takes, and
+  /// cell_stress_diagonal in place of cell_stress when diagonalStress().
+  std::span<double> replyData(const std::string& name);
+  /// Grid participant, while ongoing(): the global half-open ranges {lo_x, lo_y, lo_z, hi_x,
+  /// hi_y, hi_z} of the cells and of the nodes this step's DATA covers (within this rank's
+  /// block; the whole block when needsTotals()).
+  std::array<long, 6> replyCells() const;
+  std::array<long, 6> replyNodes() const;
   /// Send the written data of the step just taken (of length `dt` = timeStep()) and wait for the
   /// next step. Throws StopRequest when the coupler aborts the run.
   void advance(double dt);
