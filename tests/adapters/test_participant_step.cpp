@@ -257,6 +257,169 @@ TEST(ParticipantStep, AWrongSizeIsRejectedOnArrival) {
   }
 }
 
+/// The coupler's side of one STEP that asks for the reply arrays over kCellsLo..Hi and
+/// kNodesLo..Hi; WELCOME says `stress` (diagonal or full); the DATA that answers is kept, then
+/// STOP ends the run.
+class ReplyCoupler {
+public:
+  ReplyCoupler(const std::string& endpoint, const std::string& stress)
+      : link_(Link::Kind::Router, endpoint, "coupler", Link::Options{0.1, 50}),
+        thread_([this, stress] { run(stress); }) {}
+  ~ReplyCoupler() {
+    stop_ = true;
+    thread_.join();
+  }
+  /// The DATA received (waits a few seconds); null if none came.
+  const Message* data() {
+    for (int i = 0; i < 50 && !done_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    return got_ ? &data_ : nullptr;
+  }
+  std::string hello_stress;
+
+private:
+  void run(const std::string& stress) {
+    std::string peer;
+    const auto t0 = std::chrono::steady_clock::now();
+    while (!stop_ && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
+      auto ev = link_.receive(50);
+      if (ev.kind != Link::Event::Kind::Message) continue;
+      if (ev.message.type == Type::Hello) {
+        peer = ev.peer;
+        hello_stress = ev.message.keyValues()["stress"];
+        Message w(Type::Welcome);
+        w.text = celeris::wire::keyValueText({{"method", "mifem"}, {"bulk", "zmq"},
+                                              {"stress", stress}});
+        link_.send(peer, std::move(w));
+        link_.watch(peer);
+      } else if (ev.message.type == Type::Mesh) {
+        Message m(Type::Step);
+        m.step = 1, m.time = 0, m.dt = 1e-6, m.flags = celeris::wire::flag::kReplyArrays;
+        const std::array<long, 3> zero{0, 0, 0};
+        m.add("cells_lo", DType::I64, {3}, zero.data());
+        m.add("cells_hi", DType::I64, {3}, zero.data());
+        m.add("nodes_lo", DType::I64, {3}, zero.data());
+        m.add("nodes_hi", DType::I64, {3}, zero.data());
+        m.add("reply_cells_lo", DType::I64, {3}, kCellsLo.data());
+        m.add("reply_cells_hi", DType::I64, {3}, kCellsHi.data());
+        m.add("reply_nodes_lo", DType::I64, {3}, kNodesLo.data());
+        m.add("reply_nodes_hi", DType::I64, {3}, kNodesHi.data());
+        link_.send(peer, std::move(m));
+      } else if (ev.message.type == Type::Data) {
+        data_ = std::move(ev.message);
+        got_  = true;
+        link_.send(peer, Message(Type::Stop));
+        done_ = true;
+      } else if (ev.message.type == Type::Error) {
+        done_ = true;
+      }
+    }
+    done_ = true;
+  }
+
+  Link link_;
+  std::atomic<bool> stop_{false}, done_{false}, got_{false};
+  Message data_;
+  std::thread thread_;
+};
+
+/// cell item c of the reply box (global cell g): a value that tells cell and component apart
+double cellValue(long g, int comp) { return 100.0 * static_cast<double>(g) + comp; }
+
+TEST(ParticipantStep, ReplyDataIsSentAsFilledAndADiagonalStressGoesAsItsThreeComponents) {
+  const std::string ep = endpoint("reply");
+  ReplyCoupler fake(ep, "diagonal");
+  auto p = makeEuler(ep);
+  p.setDiagonalStress();
+  p.initialize();
+  EXPECT_EQ(fake.hello_stress, "diagonal");
+  ASSERT_TRUE(p.diagonalStress());
+  const auto rc = p.replyCells(), rn = p.replyNodes();
+  EXPECT_EQ(rc, (std::array<long, 6>{1, 1, 1, 3, 2, 2}));
+  EXPECT_EQ(rn, (std::array<long, 6>{2, 3, 4, 6, 5, 7}));
+  EXPECT_THROW((void)p.replyData("cell_stress"), celeris::UsageError);  // agreed: the diagonal
+  EXPECT_TRUE(p.replyData("cell_energy").empty());  // totals only
+  auto s = p.replyData("cell_stress_diagonal");
+  auto d = p.replyData("cell_density");
+  auto v = p.replyData("node_velocity");
+  ASSERT_EQ(s.size(), 3 * kBoxCells);
+  ASSERT_EQ(d.size(), kBoxCells);
+  ASSERT_EQ(v.size(), 3 * kNodes);
+  for (uint64_t c = 0; c < kBoxCells; ++c) {
+    for (int k = 0; k < 3; ++k) s[3 * c + k] = -cellValue(static_cast<long>(c), k);
+    d[c] = cellValue(static_cast<long>(c), 7);
+  }
+  for (uint64_t n = 0; n < kNodes; ++n) {
+    for (int k = 0; k < 3; ++k) v[3 * n + k] = nodeValue(n, k);
+  }
+  p.advance(1e-6);
+  const Message* m = fake.data();
+  ASSERT_NE(m, nullptr);
+  EXPECT_FALSE(m->has("cell_stress"));
+  const auto ms = m->f64("cell_stress_diagonal", {kBoxCells, 3});
+  const auto md = m->f64("cell_density", {kBoxCells});
+  const auto mv = m->f64("node_velocity", {kNodes, 3});
+  for (uint64_t c = 0; c < kBoxCells; ++c) {
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(ms[3 * c + k], -cellValue(static_cast<long>(c), k));
+    EXPECT_EQ(md[c], cellValue(static_cast<long>(c), 7));
+  }
+  for (uint64_t n = 0; n < kNodes; ++n) {
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(mv[3 * n + k], nodeValue(n, k));
+  }
+  EXPECT_EQ(m->i64("reply_cells_lo", {3})[0], 1);
+  EXPECT_FALSE(p.ongoing());
+  p.finalize();
+}
+
+/// the block-sized arrays of the writeData() path: cell (i, j, k) of the 20 x 10 x 10 block
+std::vector<double> blockStress(double shear) {
+  std::vector<double> s(6 * kCells[0] * kCells[1] * kCells[2]);
+  for (size_t c = 0; c < s.size() / 6; ++c) {
+    for (int k = 0; k < 3; ++k) s[6 * c + k] = -cellValue(static_cast<long>(c), k);
+    s[6 * c + 3] = s[6 * c + 4] = 0.0;
+    s[6 * c + 5] = shear;
+  }
+  return s;
+}
+
+TEST(ParticipantStep, AWrittenStressIsSentAsItsDiagonalAndItsShearMustBeZero) {
+  for (double shear : {0.0, 1e-300}) {
+    const std::string ep = endpoint(shear == 0 ? "diag0" : "diag1");
+    ReplyCoupler fake(ep, "diagonal");
+    auto p = makeEuler(ep);
+    p.setDiagonalStress();
+    const auto stress = blockStress(shear);
+    const std::vector<double> dens(kCells[0] * kCells[1] * kCells[2], 1.5),
+        vel(3 * 21 * 11 * 11, 2.5);
+    p.writeData("cell_stress", stress);
+    p.writeData("cell_density", dens);
+    p.writeData("node_velocity", vel);
+    p.initialize();
+    if (shear != 0) {
+      // a shear component that is not 0 breaks the promise: refused, naming it
+      try {
+        p.advance(1e-6);
+        FAIL() << "a non-zero shear with a diagonal stress must be refused";
+      } catch (const celeris::UsageError& e) {
+        const std::string w = e.what();
+        // the box's first cell (1, 1, 1) is cell 1 + 20 (1 + 10) = 221 of the block
+        EXPECT_NE(w.find("cell_stress[1331] (cell 221, component 5) = 1e-300"), std::string::npos)
+            << w;
+      }
+      continue;
+    }
+    p.advance(1e-6);
+    const Message* m = fake.data();
+    ASSERT_NE(m, nullptr);
+    const auto ms = m->f64("cell_stress_diagonal", {kBoxCells, 3});
+    // the box's cells: (1, 1, 1) and (2, 1, 1) of the block
+    for (long c = 0; c < 2; ++c) {
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(ms[3 * c + k], -cellValue(221 + c, k));
+    }
+    EXPECT_EQ(m->f64("cell_density", {kBoxCells})[1], 1.5);
+    p.finalize();
+  }
+}
+
 TEST(WireChecks, TheFusedChecksFindTheFirstBadValueAnywhere) {
   // every position of a value in blocks, vector lanes and tails: 1100 values (two blocks of 512
   // and a tail), one bad value at a time

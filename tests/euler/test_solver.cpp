@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -634,4 +635,112 @@ TEST(EulerGuard, StrongShockAndHookForceDoNotTripTheEnergyGuard) {
               "the total\n", work, hook_worst);
   EXPECT_GT(std::fabs(work), 1e-4);
   EXPECT_LT(hook_worst, 1e-12);
+}
+
+TEST(EulerViscosity, TheRowStressIsThePerCellStressMinusPressureBitForBit) {
+  // tensorStressRow (the coupled DATA's stress, a row at a time) against the per-cell
+  // tensorViscousStress minus p, on rows of 70 cells (two chunks of the row kernel and a tail)
+  // with velocities, mu and p that differ in every cell and component
+  const Layout L({70, 3, 2}, {0, 0, 0}, {70, 3, 2});
+  Geometry g;
+  g.dx[0] = 0.1, g.dx[1] = 0.07, g.dx[2] = 0.03;
+  Array v[3], mu(L.size, 0.0), p(L.size, 0.0);
+  unsigned long long x = 12345;
+  auto rnd = [&] {
+    x = x * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(x >> 11) / 9007199254740992.0 - 0.5;
+  };
+  for (int d = 0; d < 3; ++d) {
+    v[d].assign(L.size, 0.0);
+    for (auto& e : v[d]) e = 100.0 * rnd();
+  }
+  for (long i = 0; i < L.size; ++i) mu[i] = rnd() > 0 ? 0.0 : 3.0 * rnd(), p[i] = 1e5 * rnd();
+  const double* vel[3] = {v[0].data(), v[1].data(), v[2].data()};
+  long compared = 0;
+  for (int k = 0; k < 2; ++k) {
+    for (int j = 0; j < 3; ++j) {
+      for (long start : {0L, 5L}) {
+        const long n = 70 - start;
+        std::vector<double> row(6 * n);
+        tensorStressRow(L, L.idx(static_cast<int>(start), j, k), n, g, mu.data(), p.data(), vel,
+                        row.data());
+        for (long i = 0; i < n; ++i) {
+          const long c = L.idx(static_cast<int>(start + i), j, k);
+          double o[6];
+          tensorViscousStress(L, c, g, mu[c], vel, o);
+          for (int d = 0; d < 3; ++d) o[d] -= p[c];
+          for (int m = 0; m < 6; ++m, ++compared) {
+            ASSERT_EQ(std::memcmp(&row[6 * i + m], &o[m], sizeof(double)), 0)
+                << "cell " << start + i << " " << j << " " << k << " component " << m << ": "
+                << row[6 * i + m] << " vs " << o[m];
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 6 * 6 * (70 + 65));
+}
+
+TEST(EulerHook, BoxAccessorsGiveTheBlockValuesAndTheDiagonalStressHasNoShearByConstruction) {
+  // a compressing flow (viscosity on) with the directional viscosity: diagonalStress(), the
+  // diagonal accessor equal to cellStress() bit for bit and its shear exactly 0; the box
+  // accessors equal to the block accessors' values over the box; with tensor viscosity not
+  // diagonal (mu sym(grad v) has shear)
+  for (const char* visc : {"directional", "tensor"}) {
+    const std::string text = strf(
+        "  grid: {lower: [0, 0, 0], upper: [1, 0.5, 0.25], cells: [8, 4, 2]}\n"
+        "  boundary: {x-: outflow, x+: outflow}\n"
+        "  viscosity: {type: %s}\n"
+        "  materials: {gas: {eos: {type: ideal-gas, gamma: 1.4}}}\n"
+        "  regions:\n"
+        "    - {material: gas, box: {lower: [0, 0, 0], upper: [0.5, 0.5, 0.25]}, density: 1.3, "
+        "pressure: 2.0, velocity: [1, 0.3, 0.1]}\n"
+        "    - {material: gas, box: {lower: [0.5, 0, 0], upper: [1, 0.5, 0.25]}, density: 1.0, "
+        "pressure: 1.0, velocity: [-1, 0, 0]}\n",
+        visc);
+    Solver s(sceneOf(text), MPI_COMM_WORLD);
+    s.step(0.5 * s.stableDt());
+    (void)s.stableDt();
+    const bool directional = std::string(visc) == "directional";
+    EXPECT_EQ(s.diagonalStress(), directional);
+    const LocalBlock b = s.localBlock();
+    std::vector<double> sig(6 * b.cellCount()), rho(b.cellCount()), vel(3 * b.nodeCount());
+    s.cellStress(sig.data());
+    s.cellDensity(rho.data());
+    s.nodeVelocity(vel.data());
+    const Range3 box{{2, 1, 0}, {7, 3, 2}}, nodes{{3, 0, 1}, {9, 4, 3}};
+    std::vector<double> bs(6 * box.count()), bd(3 * box.count()), br(box.count()),
+        bv(3 * nodes.count());
+    s.cellStress(bs.data(), box);
+    s.cellDensity(br.data(), box);
+    s.nodeVelocity(bv.data(), nodes);
+    if (directional) {
+      s.cellStressDiagonal(bd.data(), box);
+    } else {
+      EXPECT_THROW(s.cellStressDiagonal(bd.data(), box), InputError);
+    }
+    long m = 0, shear = 0;
+    for (int k = box.lo[2]; k < box.hi[2]; ++k)
+      for (int j = box.lo[1]; j < box.hi[1]; ++j)
+        for (int i = box.lo[0]; i < box.hi[0]; ++i, ++m) {
+          const long c = i + 8 * (j + 4 * k);
+          for (int q = 0; q < 6; ++q) {
+            ASSERT_EQ(std::memcmp(&bs[6 * m + q], &sig[6 * c + q], 8), 0) << c << " " << q;
+            if (q >= 3 && sig[6 * c + q] != 0.0) ++shear;
+          }
+          if (directional) {
+            for (int q = 0; q < 3; ++q) ASSERT_EQ(std::memcmp(&bd[3 * m + q], &sig[6 * c + q], 8), 0);
+          }
+          ASSERT_EQ(br[m], rho[c]);
+        }
+    m = 0;
+    for (int k = nodes.lo[2]; k < nodes.hi[2]; ++k)
+      for (int j = nodes.lo[1]; j < nodes.hi[1]; ++j)
+        for (int i = nodes.lo[0]; i < nodes.hi[0]; ++i, ++m) {
+          const long n = i + 9 * (j + 5 * k);
+          for (int q = 0; q < 3; ++q) ASSERT_EQ(bv[3 * m + q], vel[3 * n + q]);
+        }
+    // the viscosity is on where the flows meet; its shear only with the tensor form
+    EXPECT_EQ(shear > 0, !directional) << visc;
+  }
 }
