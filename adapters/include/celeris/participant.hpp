@@ -11,7 +11,7 @@
 //     p.readData("node_force", force); ...            // what the coupler sent for this step
 //     solver.step(p.timeStep());
 //     p.setStableTimeStep(solver.stableDt());
-//     p.writeData("cell_stress", stress); ...
+//     p.writeData("cell_stress", stress); ...         // (grid: or fill replyData(...) in place)
 //     p.advance(p.timeStep());                        // send, wait for the next step
 //   }
 //   p.finalize();
