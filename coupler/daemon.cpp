@@ -479,6 +479,11 @@ private:
   // compute: wall_pack_ in sendEuler/sendLagrange, wall_unpack_ in assembleEuler/assembleLagrange
   double wall_pack_ = 0, wall_unpack_ = 0, loop_pack_ = 0, loop_unpack_ = 0;
   double work_euler_ = 0, work_lagrange_ = 0;
+  // coupledLoop()'s phases (css-offset), summary timing.coupler_phases_ms_per_step
+  enum { kPhAssembleLagrange, kPhBackground, kPhMirror, kPhPackEuler, kPhAssembleEuler, kPhBody,
+         kPhCount };
+  double phase_[kPhCount] = {};
+  Json phase_timing_;
   double beta_ = 0;
   double beta_dt_ = 0, beta_z_ = 0, beta_m_ = 0;  ///< the dt, Z_E and m that beta_ was computed with
   // added-mass stabilisation (coupling.stabilization; coupler/stabilization.hpp)
@@ -1344,6 +1349,7 @@ void Daemon::writeSummary(const std::string& status, const std::string& reason, 
     legs[k.id] = o;
   }
   timing["legs_median_us"] = legs;
+  if (finished_) timing["coupler_phases_ms_per_step"] = phase_timing_;
   j["timing"] = timing;
   if (link_) {
     // what the daemon's socket carried (docs/protocol.md §7): array bytes by shared segment and
@@ -1546,6 +1552,14 @@ void Daemon::coupledLoop() {
     power_prev = st.power_background;
   }
   double t = 0, dt_prev = 0, next_output = every;
+  // the wall time of the loop's phases (summary: timing.coupler_phases)
+  std::fill(std::begin(phase_), std::end(phase_), 0.0);
+  auto lap = [&](int i, double& t0) {
+    const double t1 = now();
+    phase_[i] += t1 - t0;
+    t0 = t1;
+  };
+  const PhaseTimes method0 = method_->phaseTimes();
   const double loop_start = now();
   while (t < t_end * (1 - 1e-12)) {
     if (step_ >= scene_.info.max_steps) {
@@ -1599,7 +1613,9 @@ void Daemon::coupledLoop() {
       for (size_t i = 0; i < body_.nodes(); ++i)
         for (int d = 0; d < 3; ++d) wl += f_use[3 * i + d] * (body_.x[3 * i + d] - x_old[3 * i + d]);
       work_lagrange_ += wl;
-      t_comp += now() - tc;
+      const double te = now();
+      phase_[kPhAssembleLagrange] += te - tc;
+      t_comp += te - tc;
       return wl;
     };
 
@@ -1631,16 +1647,24 @@ void Daemon::coupledLoop() {
       const Box3 next = windowAround();
       // the body's velocity moved to the end of this background step, t^{n+1/2}: from
       // v^{n-1/2} by (dt_prev + dt) / 2 a^{n-1} (second order; t^n would lag by dt/2)
+      double tp = tc;
       method_->backgroundForce(bg_, body_, dte_step, dte_step, st);
+      lap(kPhBackground, tp);
       mirrorSymmetryPlanes();
+      lap(kPhMirror, tp);
       t_comp += now() - tc;
+      double pk = wall_pack_;
       sendEuler(dte_step, t - 0.5 * dt_prev, flag::kReplyArrays | (final ? 0u : tot), true, next);
+      phase_[kPhPackEuler] += wall_pack_ - pk;
       collect("euler", strf("step %ld", step_));
       w_e += walls(euler_);
       tc = now();
+      tp = tc;
       bg_.setWindow(next);
       assembleEuler(totals && !final);
+      lap(kPhAssembleEuler, tp);
       method_->bodyForce(bg_, body_, f_now, st);
+      lap(kPhBody, tp);
       work_e = 0.5 * (power_prev + st.power_background) * dt;
       power_prev = st.power_background;
       t_comp += now() - tc;
@@ -1726,6 +1750,30 @@ void Daemon::coupledLoop() {
   }
   wall_loop_ = now() - loop_start;
   finished_  = true;
+  {
+    // per coupled step, in ms: the daemon's phases, the method's (wall, of it in the pool's
+    // runs and the caller's wait there) and the whole loop's steps
+    const double per = step_ > 0 ? 1e3 / static_cast<double>(step_) : 0.0;
+    Json ph = Json::object();
+    static const char* kNames[kPhCount] = {"assemble_lagrange", "background_force", "mirror",
+                                           "pack_euler", "assemble_euler", "body_force"};
+    for (int i = 0; i < kPhCount; ++i) ph[kNames[i]] = per * phase_[i];
+    const PhaseTimes m1 = method_->phaseTimes();
+    for (int i = 0; i < PhaseTimes::kCount; ++i) {
+      Json o = Json::object();
+      o["wall"]     = per * (m1.wall[i] - method0.wall[i]);
+      o["parallel"] = per * (m1.parallel[i] - method0.parallel[i]);
+      o["wait"]     = per * (m1.wait[i] - method0.wait[i]);
+      ph[std::string("method_") + PhaseTimes::kNames[i]] = o;
+    }
+    Json pool = Json::object();
+    pool["runs_per_step"] = per * 1e-3 * static_cast<double>(m1.runs - method0.runs);
+    pool["extra_parts"]   = static_cast<double>(m1.extra_parts - method0.extra_parts);
+    const long wakes = m1.wakes - method0.wakes;
+    pool["wake_us_mean"] = wakes > 0 ? 1e6 * (m1.wake_s - method0.wake_s) / wakes : 0.0;
+    ph["pool"] = pool;
+    phase_timing_ = ph;
+  }
   // the run is complete: tell everyone, collect the BYEs
   for (auto& [id, k] : ranks_) {
     Message m(Type::Stop);

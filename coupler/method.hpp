@@ -20,6 +20,20 @@ struct MethodStats {
   double artificial_volume = 0;  ///< m^3, sum of the artificial volume over the cells
 };
 
+/// Wall seconds of a method's phases, summed over the calls (the daemon reports the coupled
+/// loop's in summary.json, timing.coupler_phases; docs/coupling.md, Performance): per phase the
+/// wall time, of it the time inside the thread pool's runs, and of that the calling thread's
+/// wait for the other threads' parts (the rest of the wall time is serial).
+struct PhaseTimes {
+  static constexpr int kCount = 5;
+  static constexpr const char* kNames[kCount] = {"sample", "deposit", "pin", "force", "traction"};
+  double wall[kCount] = {}, parallel[kCount] = {}, wait[kCount] = {};
+  // the pool's (Workers::Stats): runs, the parts its calling thread ran beyond its own (a
+  // worker late), the other threads' first claims and their seconds after the runs' starts
+  long runs = 0, extra_parts = 0, wakes = 0;
+  double wake_s = 0;
+};
+
 class Method {
 public:
   virtual ~Method() = default;
@@ -35,6 +49,8 @@ public:
   /// `v_shift` (s) moves the body's half-step velocities in time by v_shift * a.
   virtual void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
                                MethodStats& stats) = 0;
+  /// The phases' wall times so far (none for a method without them).
+  virtual PhaseTimes phaseTimes() const { return {}; }
 };
 
 /// The method the scene names (coupling.method). Throws SceneError for an unknown one.

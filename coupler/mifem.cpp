@@ -4,6 +4,7 @@
 #include "coupler/method.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <memory>
 
@@ -23,12 +24,20 @@ public:
         pin_(s.coupling->interface_velocity == "pin"),
         workers_(s.coupling->threads) {}
   std::string name() const override { return "mifem"; }
+  PhaseTimes phaseTimes() const override {
+    PhaseTimes p = phases_;
+    const Workers::Stats s = workers_.stats();
+    p.runs = s.runs, p.extra_parts = s.extra_parts, p.wakes = s.wakes, p.wake_s = s.wake_s;
+    return p;
+  }
   // stencil of the stress interpolation (1) + nearest-real search (4) + one cell of motion
   int margin() const override { return 6; }
 
   void bodyForce(Background& bg, const Body& body, std::vector<double>& node_force,
                  MethodStats& stats) override {
+    const Workers::Hold hold(workers_);  // the runs below in a row
     deposit(bg, body, stats);
+    const Timed timed(*this, 4);
     WindowView w = bg.view();
     if (memo_data_ != bg.data_version) {
       // the substituted stresses are memoised per deposit and background data: new data since
@@ -39,47 +48,50 @@ public:
       }
       memo_data_ = bg.data_version;
     }
-    node_force.resize(3 * body.nodes());  // traction() zeroes it
+    node_force.resize(3 * body.nodes());  // tractionScatter() zeroes it
     const size_t nf = body.faces.size() / 4;
     const int nt = workers_.size();
-    if (nt == 1) {
-      traction(bg.geom, w, body.nodes(), body.x.data(), nf, body.faces.data(),
-               body.wetted.data(), node_force.data(), &stats.power_background, stats.counts);
-      return;
+    // the wetted faces (the only ones loaded) in nt ranges of about as many each, each thread
+    // with its own memo of substituted stresses; then the nodal sums in the order of the faces
+    // and the power over the wetted faces' nodes in node order, as traction() does (every other
+    // node's force is 0): the same values whatever nt
+    wet_faces_.clear();
+    wet_nodes_.clear();
+    for (size_t f = 0; f < nf; ++f) {
+      if (!body.wetted[f]) continue;
+      wet_faces_.push_back(f);
+      for (int b = 0; b < 4; ++b) wet_nodes_.push_back(body.faces[4 * f + b]);
     }
-    // faces in nt equal parts, each thread with its own memo of substituted stresses; the
-    // nodal sums in the order of the faces, as traction() does
+    std::sort(wet_nodes_.begin(), wet_nodes_.end());
+    wet_nodes_.erase(std::unique(wet_nodes_.begin(), wet_nodes_.end()), wet_nodes_.end());
+    size_t cut[kMaxThreads + 1];
+    cut[0] = 0, cut[nt] = nf;
+    for (int t = 1; t < nt; ++t) {
+      const size_t q = wet_faces_.size() * static_cast<size_t>(t) / static_cast<size_t>(nt);
+      cut[t] = q < wet_faces_.size() ? wet_faces_[q] : nf;
+    }
     face_force_.resize(16 * nf);
     KernelCounts counts[kMaxThreads];
     workers_.run([&](int t) {
-      size_t f0, f1;
-      splitRange(nf, t, nt, f0, f1);
       WindowView wt = w;
       if (t > 0) wt.real_stress = memo_stress_[t].data(), wt.real_state = memo_state_[t].data();
-      tractionFaces(bg.geom, wt, body.x.data(), f0, f1, body.faces.data(), body.wetted.data(),
-                    face_force_.data(), counts[t]);
+      tractionFaces(bg.geom, wt, body.x.data(), cut[t], cut[t + 1], body.faces.data(),
+                    body.wetted.data(), face_force_.data(), counts[t]);
     });
     for (int t = 0; t < nt; ++t) merge(stats.counts, counts[t]);
-    const size_t nn = body.nodes();
-    tractionScatter(nn, nf, body.faces.data(), body.wetted.data(), face_force_.data(),
+    tractionScatter(body.nodes(), nf, body.faces.data(), body.wetted.data(), face_force_.data(),
                     node_force.data());
-    // the background side of the power: the nodes' terms in parts, summed in node order
-    power_term_.resize(nn);
-    power_used_.resize(nn);
-    workers_.run([&](int t) {
-      size_t i0, i1;
-      splitRange(nn, t, nt, i0, i1);
-      tractionPowerTerms(bg.geom, w, i0, i1, body.x.data(), node_force.data(),
-                         power_term_.data(), power_used_.data());
-    });
-    stats.power_background = tractionPowerSum(nn, power_term_.data(), power_used_.data());
+    stats.power_background = tractionPowerAt(bg.geom, w, wet_nodes_.size(), wet_nodes_.data(),
+                                             body.x.data(), node_force.data());
   }
 
   void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
                        MethodStats& stats) override {
+    const Workers::Hold hold(workers_);  // the runs below in a row
     deposit(bg, body, stats);
     WindowView w = bg.view();
     if (pin_) {
+      const Timed timed(*this, 2);
       const size_t nn = static_cast<size_t>(w.nodes());
       if (bg.node_pin_weight.size() != nn) {
         bg.node_pin_weight.assign(nn, 0.0);
@@ -119,6 +131,7 @@ public:
       });
     }
     if (cells_) {
+      const Timed timed(*this, 3);
       // with pin, a node's share of the direct forcing is scaled by its weight: the nodes the
       // background pins get it, the fluid nodes of partly covered cells are not pulled towards
       // the body by a fixed fraction per step (docs/coupling.md, "Interface velocity")
@@ -136,6 +149,25 @@ public:
   }
 
 private:
+  static double seconds() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+  /// A phase's wall time, and its time in the pool's runs, from construction to destruction.
+  struct Timed {
+    Mifem& m;
+    int phase;
+    double t0;
+    Workers::Stats s0;
+    Timed(Mifem& mi, int p) : m(mi), phase(p), t0(seconds()), s0(mi.workers_.stats()) {}
+    ~Timed() {
+      const Workers::Stats s = m.workers_.stats();
+      m.phases_.wall[phase] += seconds() - t0;
+      m.phases_.parallel[phase] += s.run_s - s0.run_s;
+      m.phases_.wait[phase] += s.wait_s - s0.wait_s;
+    }
+  };
+
   /// The pin's hints (PinCache: per window node the element it lay inside at the last step)
   /// for this step's window and mesh: kept for the nodes of the window's old box still in it
   /// when the window moves, dropped when the body's mesh is rebuilt (a new surface after
@@ -169,6 +201,7 @@ private:
   /// Sample the body once per state, deposit once per state and window.
   void deposit(Background& bg, const Body& body, MethodStats& stats) {
     if (body.version != sampled_) {
+      const Timed timed(*this, 0);
       const size_t cap = body.elems() * static_cast<size_t>(k_ * k_ * k_);
       if (x_.size() != 3 * cap) {
         x_.resize(3 * cap), w_.resize(cap), v_.resize(3 * cap), a_.resize(3 * cap);
@@ -185,6 +218,7 @@ private:
       deposited_window_ = -1;
     }
     if (deposited_window_ != bg.window_version || deposited_sample_ != sampled_) {
+      const Timed timed(*this, 1);
       WindowView w = bg.view();
       KernelCounts c;
       if (cells_) {
@@ -351,9 +385,11 @@ private:
   bool background_stress_;  ///< cancel the background's stress (artificial_stress: cancel)
   bool pin_;                ///< interface_velocity: pin
   Workers workers_;
+  PhaseTimes phases_;
   SampleReach reach_;  ///< of the samples' boxes (sample(), for depositBoxesSlab())
-  std::vector<double> face_force_, bottom_, power_term_, planes_;
-  std::vector<uint8_t> power_used_;
+  std::vector<double> face_force_, bottom_, planes_;
+  std::vector<size_t> wet_faces_;  ///< bodyForce(): the wetted faces
+  std::vector<int64_t> wet_nodes_;  ///< and their nodes, ascending
   std::vector<double> memo_stress_[kMaxThreads];
   std::vector<uint8_t> memo_state_[kMaxThreads];
   std::vector<long> hist_;

@@ -1254,9 +1254,16 @@ struct NodeLanes {
 /// loaded (f_a != 0), on the grid and its cell's nodes in the window. Each lane is computed on
 /// its own, so a node's term does not depend on which nodes share its call.
 inline void nodePower(const NodeLanes& L, const WindowView& w, const double* x,
-                      const double* node_force, size_t i, int n, double* term, bool* used) {
-  const double* xk[4];  // lanes past n repeat node i
-  for (int k = 0; k < 4; ++k) xk[k] = x + 3 * (i + (k < n ? k : 0));
+                      const double* node_force, size_t i, int n, double* term, bool* used,
+                      const int64_t* ids = nullptr) {
+  // the lanes' nodes: i + k, or ids[k] with `ids` (n of them); lanes past n repeat the first
+  size_t id[4];
+  for (int k = 0; k < 4; ++k) {
+    const int kk = k < n ? k : 0;
+    id[k] = ids ? static_cast<size_t>(ids[kk]) : i + kk;
+  }
+  const double* xk[4];
+  for (int k = 0; k < 4; ++k) xk[k] = x + 3 * id[k];
   V4 xs[3];
   for (int d = 0; d < 3; ++d) xs[d] = V4{xk[0][d], xk[1][d], xk[2][d], xk[3][d]};
   V4i ok = V4i{-1, -1, -1, -1};
@@ -1280,7 +1287,7 @@ inline void nodePower(const NodeLanes& L, const WindowView& w, const double* x,
   V4 wgt[8];
   for (int c = 0; c < 8; ++c) wgt[c] = wt[0][c & 1] * wt[1][(c >> 1) & 1] * wt[2][c >> 2];
   for (int k = 0; k < n; ++k) {
-    const double* f = node_force + 3 * (i + k);
+    const double* f = node_force + 3 * id[k];
     used[k]         = false;
     if ((f[0] == 0 && f[1] == 0 && f[2] == 0) || !ok[k]) continue;
     const double* v0 = w.node_velocity + 3 * static_cast<long>(base[k]);
@@ -1371,6 +1378,22 @@ void tractionPowerTerms(const GridGeom& g, const WindowView& w, size_t i_begin, 
       if (u[k]) term[i + k] = t[k];
     }
   }
+}
+
+double tractionPowerAt(const GridGeom& g, const WindowView& w, size_t n, const int64_t* nodes,
+                       const double* x, const double* node_force) noexcept {
+  const NodeLanes L(g, w);
+  double power = 0;
+  for (size_t i = 0; i < n; i += 4) {
+    const int m = n - i < 4 ? static_cast<int>(n - i) : 4;
+    double term[4];
+    bool used[4];
+    nodePower(L, w, x, node_force, 0, m, term, used, nodes + i);
+    for (int k = 0; k < m; ++k) {
+      if (used[k]) power += term[k];
+    }
+  }
+  return power;
 }
 
 double tractionPowerSum(size_t n_nodes, const double* term, const uint8_t* used) noexcept {

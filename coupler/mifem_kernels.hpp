@@ -247,6 +247,11 @@ void tractionPowerTerms(const GridGeom& g, const WindowView& w, size_t i_begin, 
                         const double* x, const double* node_force, double* term,
                         uint8_t* used) noexcept;
 double tractionPowerSum(size_t n_nodes, const double* term, const uint8_t* used) noexcept;
+/// The background side of the power over the listed nodes (ascending; every loaded node among
+/// them, e.g. the nodes of the wetted faces), summed in their order: traction()'s value, without
+/// visiting the body's other nodes (their force is 0).
+double tractionPowerAt(const GridGeom& g, const WindowView& w, size_t n, const int64_t* nodes,
+                       const double* x, const double* node_force) noexcept;
 
 /// Coupling force and nodal mass change on the background nodes (zeroed first):
 ///   F_i  = sum_q w_q [ N_i rho_q (abar_q - a_q) + grad N_i . (sigma^A(x_q) - sigma_q) ]

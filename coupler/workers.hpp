@@ -30,13 +30,49 @@ public:
   int size() const { return n_; }
   /// f(p) for every part p in [0, size()); f must not throw.
   void run(const std::function<void(int)>& f);
+
+  /// While a Hold lives, the other threads are kept awake between runs: after a part they spin
+  /// (up to kSpinNs) for the next run instead of sleeping, so that the runs of one coupling
+  /// phase after the first do not each wait for a thread's wake-up (~10-20 us here). Not woken
+  /// when the hold starts: a woken thread may preempt the caller on its core. Holds nest.
+  class Hold {
+  public:
+    explicit Hold(Workers& w) : w_(w) { w_.hold(+1); }
+    ~Hold() { w_.hold(-1); }
+    Hold(const Hold&) = delete;
+    Hold& operator=(const Hold&) = delete;
+
+  private:
+    Workers& w_;
+  };
+  /// The longest a held thread spins for the next run, and the calling thread for the others'
+  /// parts, before sleeping.
+  static constexpr int64_t kSpinNs = 1'000'000, kWaitSpinNs = 200'000;
   /// The thread count `threads` resolves to (0: min(2, hardware threads)).
   static int resolve(int threads);
 
+  /// Wall seconds the calling thread spent in run() (every part included), and of them waiting
+  /// for another thread's part once no part was left to claim (the imbalance and the workers'
+  /// wake-up); the parts the calling thread ran itself beyond its first (a worker late).
+  struct Stats {
+    long runs = 0, extra_parts = 0;
+    double run_s = 0, wait_s = 0;
+    double wake_s = 0;  ///< from a run's start to the other threads' first claim (summed)
+    long wakes    = 0;  ///< the claims wake_s sums
+  };
+  Stats stats() const {
+    Stats s = stats_;
+    s.wake_s = 1e-9 * static_cast<double>(wake_ns_.load());
+    s.wakes  = wakes_.load();
+    return s;
+  }
+
 private:
   void loop();
+  void hold(int delta);
   /// Run unclaimed parts of run `generation` until none is left.
-  void work(uint32_t generation, const std::function<void(int)>& f);
+  /// Returns the number of parts this thread ran.
+  int work(uint32_t generation, const std::function<void(int)>& f, bool worker = false);
 
   int n_ = 1;
   std::vector<std::thread> threads_;
@@ -48,6 +84,11 @@ private:
   /// generation << 32 | the next unclaimed part: a part is claimed for one generation only
   std::atomic<uint64_t> ticket_{0};
   std::atomic<int> remaining_{0};  ///< parts of the current run not finished
+  Stats stats_;                    ///< the calling thread's only
+  std::atomic<int64_t> start_ns_{0}, wake_ns_{0};
+  std::atomic<int> holds_{0};
+  std::atomic<uint32_t> published_{0};  ///< generation_, for the spinning threads
+  std::atomic<long> wakes_{0};
 };
 
 /// [begin, end) of part t of n equal parts of [0, count).
