@@ -1608,6 +1608,7 @@ void Daemon::coupledLoop() {
         w_l += walls(lagrange_);
       }
       const double tc = now();
+      method_->prepare();  // backgroundForce() follows
       assembleLagrange(totals);
       double wl = 0;
       for (size_t i = 0; i < body_.nodes(); ++i)
@@ -1660,6 +1661,7 @@ void Daemon::coupledLoop() {
       w_e += walls(euler_);
       tc = now();
       tp = tc;
+      method_->prepare();  // bodyForce() follows
       bg_.setWindow(next);
       assembleEuler(totals && !final);
       lap(kPhAssembleEuler, tp);

@@ -49,6 +49,9 @@ public:
   /// `v_shift` (s) moves the body's half-step velocities in time by v_shift * a.
   virtual void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
                                MethodStats& stats) = 0;
+  /// A call is coming soon: wake any threads of the method's own (coupling.threads), so that
+  /// the daemon's work before the call hides their wake-up.
+  virtual void prepare() {}
   /// The phases' wall times so far (none for a method without them).
   virtual PhaseTimes phaseTimes() const { return {}; }
 };

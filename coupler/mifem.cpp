@@ -24,6 +24,7 @@ public:
         pin_(s.coupling->interface_velocity == "pin"),
         workers_(s.coupling->threads) {}
   std::string name() const override { return "mifem"; }
+  void prepare() override { workers_.wake(); }
   PhaseTimes phaseTimes() const override {
     PhaseTimes p = phases_;
     const Workers::Stats s = workers_.stats();

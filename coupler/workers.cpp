@@ -44,6 +44,17 @@ inline void relax() { sched_yield(); }
 void Workers::hold(int delta) {
   if (n_ == 1) return;
   holds_.fetch_add(delta);
+  warm_.store(false);
+}
+
+void Workers::wake() {
+  if (n_ == 1) return;
+  warm_.store(true);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++woken_;
+  }
+  wake_.notify_all();
 }
 
 int Workers::work(uint32_t generation, const std::function<void(int)>& f, bool worker) {
@@ -109,14 +120,15 @@ void Workers::run(const std::function<void(int)>& f) {
 }
 
 void Workers::loop() {
-  uint32_t seen = 0;
+  uint32_t seen = 0, seen_woken = 0;
   while (true) {
     const std::function<void(int)>* job = nullptr;
     uint32_t generation = 0;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      wake_.wait(lock, [&] { return stop_ || generation_ != seen || woken_ != seen_woken; });
       if (stop_) return;
+      seen_woken = woken_;
       if (generation_ != seen) seen = generation = generation_, job = job_;
     }
     // a part claimed for this generation keeps its run (and *job) alive until it is done
@@ -124,7 +136,7 @@ void Workers::loop() {
     // while held (more runs of the phase to come): spin for the next run
     // (bounded), then take it by the lock as above
     const int64_t until = nanos() + kSpinNs;
-    for (int i = 1; holds_.load() > 0 && published_.load() == seen; ++i) {
+    for (int i = 1; (holds_.load() > 0 || warm_.load()) && published_.load() == seen; ++i) {
       relax();
       if ((i & 7) == 0 && nanos() > until) break;
     }

@@ -45,6 +45,10 @@ public:
   private:
     Workers& w_;
   };
+  /// Wake the other threads now to spin (up to kSpinNs) for a run coming soon: the caller's
+  /// serial work before it hides their wake-up. A Hold starting takes over.
+  void wake();
+
   /// The longest a held thread spins for the next run, and the calling thread for the others'
   /// parts, before sleeping.
   static constexpr int64_t kSpinNs = 1'000'000, kWaitSpinNs = 200'000;
@@ -87,6 +91,8 @@ private:
   Stats stats_;                    ///< the calling thread's only
   std::atomic<int64_t> start_ns_{0}, wake_ns_{0};
   std::atomic<int> holds_{0};
+  std::atomic<bool> warm_{false};  ///< wake(): spin before any hold
+  uint32_t woken_ = 0;             ///< guarded by mutex_: increases with every wake()
   std::atomic<uint32_t> published_{0};  ///< generation_, for the spinning threads
   std::atomic<long> wakes_{0};
 };
