@@ -620,16 +620,20 @@ inline bool nonzeroBits(double v) {
 }
 
 /// Copy the sub-box `sub` of an array over box `from` (x fastest, `comps` values per item) into
-/// a compact array over `sub`, row by row.
-void gatherRows(const Box3& from, const Box3& sub, int comps, const double* src, double* dst) {
+/// a compact array over `sub`, row by row; part `part` of `parts` equal ranges of the rows.
+void gatherRows(const Box3& from, const Box3& sub, int comps, const double* src, double* dst,
+                int part = 0, int parts = 1) {
   const long nx = from.hi[0] - from.lo[0], ny = from.hi[1] - from.lo[1];
   const size_t row = static_cast<size_t>(comps) * static_cast<size_t>(sub.hi[0] - sub.lo[0]);
-  for (long k = sub.lo[2]; k < sub.hi[2]; ++k)
-    for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
-      const long w = (sub.lo[0] - from.lo[0]) + nx * ((j - from.lo[1]) + ny * (k - from.lo[2]));
-      std::memcpy(dst, src + static_cast<size_t>(comps) * w, row * sizeof(double));
-      dst += row;
-    }
+  const long sy = sub.hi[1] - sub.lo[1], rows = sy * (sub.hi[2] - sub.lo[2]);
+  const long r0 = rows * part / parts, r1 = rows * (part + 1) / parts;
+  dst += row * static_cast<size_t>(r0);
+  for (long r = r0; r < r1; ++r) {
+    const long j = sub.lo[1] + r % sy, k = sub.lo[2] + r / sy;
+    const long w = (sub.lo[0] - from.lo[0]) + nx * ((j - from.lo[1]) + ny * (k - from.lo[2]));
+    std::memcpy(dst, src + static_cast<size_t>(comps) * w, row * sizeof(double));
+    dst += row;
+  }
 }
 }  // namespace
 
@@ -712,15 +716,23 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
                        : nullptr;
       double* pv = pin ? m.addF64("node_pin_velocity", {static_cast<uint64_t>(nodes.count()), 3})
                        : nullptr;
-      if (!nodes.empty()) {
-        gatherRows(wnodes, nodes, 3, bg_.node_force.data(), f);
-        gatherRows(wnodes, nodes, 1, bg_.node_dmass.data(), dm);
-        if (pin) {
-          gatherRows(wnodes, nodes, 1, bg_.node_pin_weight.data(), pw);
-          gatherRows(wnodes, nodes, 3, bg_.node_pin_velocity.data(), pv);
+      // the rows over the method's threads (the copies are most of the packing)
+      auto gather = [&](int part, int parts) {
+        if (!nodes.empty()) {
+          gatherRows(wnodes, nodes, 3, bg_.node_force.data(), f, part, parts);
+          gatherRows(wnodes, nodes, 1, bg_.node_dmass.data(), dm, part, parts);
+          if (pin) {
+            gatherRows(wnodes, nodes, 1, bg_.node_pin_weight.data(), pw, part, parts);
+            gatherRows(wnodes, nodes, 3, bg_.node_pin_velocity.data(), pv, part, parts);
+          }
         }
+        if (!cells.empty()) gatherRows(wcells, cells, 1, bg_.fraction.data(), fr, part, parts);
+      };
+      if (nodes.count() + cells.count() > 4096) {
+        method_->parallel(gather);
+      } else {
+        gather(0, 1);
       }
-      if (!cells.empty()) gatherRows(wcells, cells, 1, bg_.fraction.data(), fr);
     }
     const bool totals = flags & flag::kTotals;
     const Box3 rc = totals ? block : reply.intersect(block);
@@ -1650,6 +1662,7 @@ void Daemon::coupledLoop() {
       // v^{n-1/2} by (dt_prev + dt) / 2 a^{n-1} (second order; t^n would lag by dt/2)
       double tp = tc;
       method_->backgroundForce(bg_, body_, dte_step, dte_step, st);
+      method_->prepare();  // sendEuler()'s gathers follow
       lap(kPhBackground, tp);
       mirrorSymmetryPlanes();
       lap(kPhMirror, tp);

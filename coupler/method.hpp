@@ -3,6 +3,7 @@
 // is one new file implementing this interface plus one line in makeMethod() (coupler/method.cpp).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -52,6 +53,9 @@ public:
   /// A call is coming soon: wake any threads of the method's own (coupling.threads), so that
   /// the daemon's work before the call hides their wake-up.
   virtual void prepare() {}
+  /// f(part, parts) for every part on the method's threads (the daemon's own parallel work,
+  /// e.g. the STEP's gathers); f must not throw.
+  virtual void parallel(const std::function<void(int, int)>& f) { f(0, 1); }
   /// The phases' wall times so far (none for a method without them).
   virtual PhaseTimes phaseTimes() const { return {}; }
 };

@@ -25,6 +25,11 @@ public:
         workers_(s.coupling->threads) {}
   std::string name() const override { return "mifem"; }
   void prepare() override { workers_.wake(); }
+  void parallel(const std::function<void(int, int)>& f) override {
+    const Workers::Hold hold(workers_);
+    const int nt = workers_.size();
+    workers_.run([&](int t) { f(t, nt); });
+  }
   PhaseTimes phaseTimes() const override {
     PhaseTimes p = phases_;
     const Workers::Stats s = workers_.stats();
