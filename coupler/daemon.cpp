@@ -743,6 +743,7 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
     m.add("reply_nodes_hi", DType::I64, {3}, rn.hi.data());
     k.awaiting = step_;
     k.data.reset();
+    method_->prepare(false);  // the solvers run now: the method's threads sleep
     off_cpu += sendStep(k, std::move(m));
   }
   wall_pack_ += now() - t0 - off_cpu;

@@ -50,9 +50,10 @@ public:
   /// `v_shift` (s) moves the body's half-step velocities in time by v_shift * a.
   virtual void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
                                MethodStats& stats) = 0;
-  /// A call is coming soon: wake any threads of the method's own (coupling.threads), so that
-  /// the daemon's work before the call hides their wake-up.
-  virtual void prepare() {}
+  /// A call (or parallel()) is coming soon: wake any threads of the method's own
+  /// (coupling.threads), so that the daemon's work before it hides their wake-up; `soon` false:
+  /// none is (the threads sleep again, e.g. before the solvers run).
+  virtual void prepare(bool soon = true) { (void)soon; }
   /// f(part, parts) for every part on the method's threads (the daemon's own parallel work,
   /// e.g. the STEP's gathers); f must not throw.
   virtual void parallel(const std::function<void(int, int)>& f) { f(0, 1); }

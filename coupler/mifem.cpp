@@ -24,7 +24,7 @@ public:
         pin_(s.coupling->interface_velocity == "pin"),
         workers_(s.coupling->threads) {}
   std::string name() const override { return "mifem"; }
-  void prepare() override { workers_.wake(); }
+  void prepare(bool soon) override { soon ? workers_.wake() : workers_.rest(); }
   void parallel(const std::function<void(int, int)>& f) override {
     const Workers::Hold hold(workers_);
     const int nt = workers_.size();

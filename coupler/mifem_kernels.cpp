@@ -1364,22 +1364,6 @@ void tractionScatter(size_t n_nodes, size_t n_faces, const int64_t* faces,
   }
 }
 
-void tractionPowerTerms(const GridGeom& g, const WindowView& w, size_t i_begin, size_t i_end,
-                        const double* x, const double* node_force, double* term,
-                        uint8_t* used) noexcept {
-  const NodeLanes L(g, w);
-  for (size_t i = i_begin; i < i_end; i += 4) {
-    const int n = i_end - i < 4 ? static_cast<int>(i_end - i) : 4;
-    double t[4];
-    bool u[4];
-    nodePower(L, w, x, node_force, i, n, t, u);
-    for (int k = 0; k < n; ++k) {
-      used[i + k] = u[k] ? 1 : 0;
-      if (u[k]) term[i + k] = t[k];
-    }
-  }
-}
-
 double tractionPowerAt(const GridGeom& g, const WindowView& w, size_t n, const int64_t* nodes,
                        const double* x, const double* node_force) noexcept {
   const NodeLanes L(g, w);
@@ -1393,13 +1377,6 @@ double tractionPowerAt(const GridGeom& g, const WindowView& w, size_t n, const i
       if (used[k]) power += term[k];
     }
   }
-  return power;
-}
-
-double tractionPowerSum(size_t n_nodes, const double* term, const uint8_t* used) noexcept {
-  double power = 0;
-  for (size_t i = 0; i < n_nodes; ++i)
-    if (used[i]) power += term[i];
   return power;
 }
 

@@ -234,19 +234,14 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
 /// traction() split for threads: tractionFaces() writes the nodal forces of the wetted faces
 /// [f_begin, f_end) into face_force (F x 16: x of the face's 4 nodes, then y, z, 4 unused),
 /// each thread with its own w.real_stress / w.real_state scratch; tractionScatter() then sums
-/// them into node_force in the order of the faces; tractionPowerTerms() forms each loaded
-/// node's f_a . v^E(x_a) for the nodes [i_begin, i_end), and tractionPowerSum() adds them in the
-/// order of the nodes: the same values as traction().
+/// them into node_force in the order of the faces, and tractionPowerAt() gives the power: the
+/// same values as traction().
 void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_begin,
                    size_t f_end, const int64_t* faces, const uint8_t* wetted,
                    double* face_force, KernelCounts& counts) noexcept;
 void tractionScatter(size_t n_nodes, size_t n_faces, const int64_t* faces,
                      const uint8_t* wetted, const double* face_force,
                      double* node_force) noexcept;
-void tractionPowerTerms(const GridGeom& g, const WindowView& w, size_t i_begin, size_t i_end,
-                        const double* x, const double* node_force, double* term,
-                        uint8_t* used) noexcept;
-double tractionPowerSum(size_t n_nodes, const double* term, const uint8_t* used) noexcept;
 /// The background side of the power over the listed nodes (ascending; every loaded node among
 /// them, e.g. the nodes of the wetted faces), summed in their order: traction()'s value, without
 /// visiting the body's other nodes (their force is 0).

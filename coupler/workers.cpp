@@ -19,6 +19,7 @@ Workers::Workers(int threads) : n_(resolve(threads)) {
 }
 
 Workers::~Workers() {
+  warm_.store(false);  // no thread spins for a run
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stop_ = true;

@@ -48,6 +48,8 @@ public:
   /// Wake the other threads now to spin (up to kSpinNs) for a run coming soon: the caller's
   /// serial work before it hides their wake-up. A Hold starting takes over.
   void wake();
+  /// Undo wake() when no run follows (the threads spinning for it sleep).
+  void rest() { warm_.store(false); }
 
   /// The longest a held thread spins for the next run, and the calling thread for the others'
   /// parts, before sleeping.

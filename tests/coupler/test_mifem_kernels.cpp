@@ -1160,6 +1160,47 @@ TEST(Workers, RunCallsEveryPartOnceAndWaitsForAll) {
   EXPECT_EQ(Workers::resolve(0), std::max(1, std::min(2, static_cast<int>(std::thread::hardware_concurrency()))));
 }
 
+TEST(Workers, HeldAndWokenRunsCallEveryPartOnce) {
+  // the threads spinning between the runs of a Hold (nested), woken ahead of a run by wake(),
+  // sent back to sleep by rest(): every run still calls each part once and waits for all
+  for (int n : {1, 2, 3}) {
+    Workers pool(n);
+    std::vector<long> calls(n, 0);
+    long runs = 0;
+    auto job = [&](int t) {
+      double s = 0;
+      for (int i = 0; i < 100 * (t + 1); ++i) s += std::sqrt(static_cast<double>(i));
+      calls[t] += s > 0 ? 1 : 0;
+    };
+    for (int rep = 0; rep < 300; ++rep) {
+      if (rep % 3 == 0) pool.wake();
+      if (rep % 5 == 0) {
+        pool.wake();
+        pool.rest();  // no run follows this one
+      }
+      const Workers::Hold outer(pool);
+      for (int r = 0; r < 3; ++r) {
+        // a serial gap between the runs, as between the coupler's phases
+        volatile double gap = 0;
+        for (int i = 0; i < 50 * r; ++i) gap = gap + std::sqrt(static_cast<double>(i));
+        const Workers::Hold inner(pool);
+        pool.run(job);
+        ++runs;
+        for (int t = 0; t < n; ++t) ASSERT_EQ(calls[t], runs) << "part " << t << " of " << n;
+      }
+    }
+    const Workers::Stats st = pool.stats();
+    EXPECT_EQ(st.runs, runs);
+    EXPECT_LE(st.extra_parts, runs * (n - 1));
+    EXPECT_LE(st.wait_s, st.run_s);
+    if (n == 1) EXPECT_EQ(st.wakes, 0);
+  }
+  {
+    Workers pool(2);
+    pool.wake();  // destroyed while its thread spins for a run that never comes
+  }
+}
+
 namespace {
 bool sameBits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
@@ -1376,14 +1417,16 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
                     t3[t]);
     });
     tractionScatter(m.nodes(), nf, m.faces.data(), wetted.data(), face_force.data(), f3.data());
-    std::vector<double> term(m.nodes(), 7.0);
-    std::vector<uint8_t> used(m.nodes(), 1);
-    pool.run([&](int t) {
-      size_t i0, i1;
-      splitRange(m.nodes(), t, 3, i0, i1);
-      tractionPowerTerms(g, w3.w, i0, i1, m.x.data(), f3.data(), term.data(), used.data());
-    });
-    p3 = tractionPowerSum(m.nodes(), term.data(), used.data());
+    // the power over the wetted faces' nodes only, ascending (coupler/mifem.cpp): every other
+    // node's force is 0
+    std::vector<int64_t> loaded;
+    for (size_t f = 0; f < nf; ++f)
+      if (wetted[f])
+        for (int b = 0; b < 4; ++b) loaded.push_back(m.faces[4 * f + b]);
+    std::sort(loaded.begin(), loaded.end());
+    loaded.erase(std::unique(loaded.begin(), loaded.end()), loaded.end());
+    ASSERT_LT(loaded.size(), m.nodes());
+    p3 = tractionPowerAt(g, w3.w, loaded.size(), loaded.data(), m.x.data(), f3.data());
     EXPECT_TRUE(sameBits(f1, f3));
     EXPECT_EQ(std::memcmp(&p1, &p3, sizeof p1), 0) << p1 << " vs " << p3;
     EXPECT_EQ(t1.outside_window, t3[0].outside_window + t3[1].outside_window + t3[2].outside_window);
