@@ -965,23 +965,46 @@ void Daemon::assembleLagrange(bool totals) {
           body_.reported_totals.assign(t.begin(), t.end());
         }
       }
-      for (size_t i = 0; i < n; ++i) {
-        if (!part.owned[i] && lagrange_.size() > 1) continue;
-        const int64_t b = part.node[i];
-        for (int d = 0; d < 3; ++d) {
-          body_.x[3 * b + d] = x[3 * i + d];
-          body_.v[3 * b + d] = v[3 * i + d];
-          body_.a[3 * b + d] = a[3 * i + d];
+      // a rank holding the whole body in its order (one rank: its nodes and elements are the
+      // body's, ids assigned in order) is copied as whole arrays
+      auto identity = [](const std::vector<int64_t>& map, size_t count) {
+        if (map.size() != count) return false;
+        int64_t off = 0;
+        for (size_t i = 0; i < count; ++i) off |= map[i] ^ static_cast<int64_t>(i);
+        return off == 0;
+      };
+      if (lagrange_.size() == 1 && identity(part.node, body_.nodes())) {
+        std::memcpy(body_.x.data(), x.data(), 3 * n * sizeof(double));
+        std::memcpy(body_.v.data(), v.data(), 3 * n * sizeof(double));
+        std::memcpy(body_.a.data(), a.data(), 3 * n * sizeof(double));
+        if (totals) std::memcpy(body_.mass.data(), mass.data(), n * sizeof(double));
+      } else {
+        for (size_t i = 0; i < n; ++i) {
+          if (!part.owned[i] && lagrange_.size() > 1) continue;
+          const int64_t b = part.node[i];
+          for (int d = 0; d < 3; ++d) {
+            body_.x[3 * b + d] = x[3 * i + d];
+            body_.v[3 * b + d] = v[3 * i + d];
+            body_.a[3 * b + d] = a[3 * i + d];
+          }
+          if (totals) body_.mass[b] = mass[i];
         }
-        if (totals) body_.mass[b] = mass[i];
       }
-      for (size_t q = 0; q < e; ++q) {
-        const int64_t b = part.elem[q];
-        if (!(rho[q] > 0) && body_.alive[b]) {
-          throw wire::ProtocolError(strf("element_density[%zu] = %g is not positive", q, rho[q]));
+      const bool whole = identity(part.elem, body_.elems());
+      bool positive = true;  // (branch-free over the elements; the message from the loop below)
+      for (size_t q = 0; q < e && whole; ++q) positive &= !(!(rho[q] > 0) && body_.alive[q]);
+      if (whole && positive) {
+        std::memcpy(body_.stress.data(), s.data(), 6 * e * sizeof(double));
+        std::memcpy(body_.density.data(), rho.data(), e * sizeof(double));
+      } else {
+        for (size_t q = 0; q < e; ++q) {
+          const int64_t b = part.elem[q];
+          if (!(rho[q] > 0) && body_.alive[b]) {
+            throw wire::ProtocolError(strf("element_density[%zu] = %g is not positive", q, rho[q]));
+          }
+          for (int c = 0; c < 6; ++c) body_.stress[6 * b + c] = s[6 * q + c];
+          body_.density[b] = rho[q];
         }
-        for (int c = 0; c < 6; ++c) body_.stress[6 * b + c] = s[6 * q + c];
-        body_.density[b] = rho[q];
       }
     } catch (const wire::ProtocolError& ex) {
       reply(k.id, std::string("rejected DATA: ") + ex.what());
