@@ -1193,7 +1193,9 @@ TEST(Workers, HeldAndWokenRunsCallEveryPartOnce) {
     EXPECT_EQ(st.runs, runs);
     EXPECT_LE(st.extra_parts, runs * (n - 1));
     EXPECT_LE(st.wait_s, st.run_s);
-    if (n == 1) EXPECT_EQ(st.wakes, 0);
+    if (n == 1) {
+      EXPECT_EQ(st.wakes, 0);
+    }
   }
   {
     Workers pool(2);
