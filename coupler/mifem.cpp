@@ -61,15 +61,21 @@ public:
     // with its own memo of substituted stresses; then the nodal sums in the order of the faces
     // and the power over the wetted faces' nodes in node order, as traction() does (every other
     // node's force is 0): the same values whatever nt
-    wet_faces_.clear();
-    wet_nodes_.clear();
-    for (size_t f = 0; f < nf; ++f) {
-      if (!body.wetted[f]) continue;
-      wet_faces_.push_back(f);
-      for (int b = 0; b < 4; ++b) wet_nodes_.push_back(body.faces[4 * f + b]);
+    // (the lists once per surface: Body::surface_version)
+    if (wet_surface_ != body.surface_version || wet_node_count_ != body.nodes()) {
+      wet_faces_.clear();
+      wet_nodes_.clear();
+      std::vector<uint8_t> on(body.nodes(), 0);
+      for (size_t f = 0; f < nf; ++f) {
+        if (!body.wetted[f]) continue;
+        wet_faces_.push_back(f);
+        for (int b = 0; b < 4; ++b) on[body.faces[4 * f + b]] = 1;
+      }
+      for (size_t i = 0; i < on.size(); ++i)
+        if (on[i]) wet_nodes_.push_back(static_cast<int64_t>(i));
+      wet_surface_    = body.surface_version;
+      wet_node_count_ = body.nodes();
     }
-    std::sort(wet_nodes_.begin(), wet_nodes_.end());
-    wet_nodes_.erase(std::unique(wet_nodes_.begin(), wet_nodes_.end()), wet_nodes_.end());
     size_t cut[kMaxThreads + 1];
     cut[0] = 0, cut[nt] = nf;
     for (int t = 1; t < nt; ++t) {
@@ -87,8 +93,23 @@ public:
     for (int t = 0; t < nt; ++t) merge(stats.counts, counts[t]);
     tractionScatter(body.nodes(), nf, body.faces.data(), body.wetted.data(), face_force_.data(),
                     node_force.data());
-    stats.power_background = tractionPowerAt(bg.geom, w, wet_nodes_.size(), wet_nodes_.data(),
-                                             body.x.data(), node_force.data());
+    const size_t nw = wet_nodes_.size();
+    if (nt == 1 || nw < 4096) {
+      stats.power_background = tractionPowerAt(bg.geom, w, nw, wet_nodes_.data(), body.x.data(),
+                                               node_force.data());
+      return;
+    }
+    // a large surface: the nodes' terms in parts, summed in node order
+    power_term_.resize(nw);
+    power_used_.resize(nw);
+    workers_.run([&](int t) {
+      size_t i0, i1;
+      splitRange(nw, t, nt, i0, i1);
+      i0 &= ~size_t{3}, i1 = t == nt - 1 ? nw : i1 & ~size_t{3};  // (groups of 4 lanes)
+      tractionPowerTermsAt(bg.geom, w, i0, i1, wet_nodes_.data(), body.x.data(),
+                           node_force.data(), power_term_.data(), power_used_.data());
+    });
+    stats.power_background = tractionPowerTermsSum(nw, power_term_.data(), power_used_.data());
   }
 
   void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
@@ -393,9 +414,12 @@ private:
   Workers workers_;
   PhaseTimes phases_;
   SampleReach reach_;  ///< of the samples' boxes (sample(), for depositBoxesSlab())
-  std::vector<double> face_force_, bottom_, planes_;
+  std::vector<double> face_force_, bottom_, planes_, power_term_;
+  std::vector<uint8_t> power_used_;
   std::vector<size_t> wet_faces_;  ///< bodyForce(): the wetted faces
   std::vector<int64_t> wet_nodes_;  ///< and their nodes, ascending
+  long wet_surface_      = -1;  ///< the Body::surface_version of the two lists
+  size_t wet_node_count_ = 0;
   std::vector<double> memo_stress_[kMaxThreads];
   std::vector<uint8_t> memo_state_[kMaxThreads];
   std::vector<long> hist_;

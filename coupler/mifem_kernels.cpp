@@ -1364,6 +1364,26 @@ void tractionScatter(size_t n_nodes, size_t n_faces, const int64_t* faces,
   }
 }
 
+void tractionPowerTermsAt(const GridGeom& g, const WindowView& w, size_t i_begin, size_t i_end,
+                          const int64_t* nodes, const double* x, const double* node_force,
+                          double* term, uint8_t* used) noexcept {
+  const NodeLanes L(g, w);
+  for (size_t i = i_begin; i < i_end; i += 4) {
+    const int m = i_end - i < 4 ? static_cast<int>(i_end - i) : 4;
+    double t[4];
+    bool u[4];
+    nodePower(L, w, x, node_force, 0, m, t, u, nodes + i);
+    for (int k = 0; k < m; ++k) term[i + k] = t[k], used[i + k] = u[k] ? 1 : 0;
+  }
+}
+
+double tractionPowerTermsSum(size_t n, const double* term, const uint8_t* used) noexcept {
+  double power = 0;
+  for (size_t i = 0; i < n; ++i)
+    if (used[i]) power += term[i];
+  return power;
+}
+
 double tractionPowerAt(const GridGeom& g, const WindowView& w, size_t n, const int64_t* nodes,
                        const double* x, const double* node_force) noexcept {
   const NodeLanes L(g, w);

@@ -247,6 +247,12 @@ void tractionScatter(size_t n_nodes, size_t n_faces, const int64_t* faces,
 /// visiting the body's other nodes (their force is 0).
 double tractionPowerAt(const GridGeom& g, const WindowView& w, size_t n, const int64_t* nodes,
                        const double* x, const double* node_force) noexcept;
+/// tractionPowerAt() split for threads: the terms of the listed nodes [i_begin, i_end) (used 0
+/// for a node not loaded or off the window), then their sum in list order (the same value).
+void tractionPowerTermsAt(const GridGeom& g, const WindowView& w, size_t i_begin, size_t i_end,
+                          const int64_t* nodes, const double* x, const double* node_force,
+                          double* term, uint8_t* used) noexcept;
+double tractionPowerTermsSum(size_t n, const double* term, const uint8_t* used) noexcept;
 
 /// Coupling force and nodal mass change on the background nodes (zeroed first):
 ///   F_i  = sum_q w_q [ N_i rho_q (abar_q - a_q) + grad N_i . (sigma^A(x_q) - sigma_q) ]

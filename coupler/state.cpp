@@ -184,12 +184,14 @@ void Body::build(const std::vector<const wire::Message*>& meshes) {
   }
   wetted.assign(faces.size() / 4, 1);
   ++version;
+  ++surface_version;
   const size_t n = nodes(), e = elems();
   x.resize(3 * n, 0.0), v.resize(3 * n, 0.0), a.resize(3 * n, 0.0), mass.resize(n, 0.0);
   stress.resize(6 * e, 0.0), density.resize(e, 0.0);
 }
 
 void Body::markWetted(const Background& bg) {
+  ++surface_version;
   wetted.assign(faces.size() / 4, 1);
   for (size_t f = 0; f < faces.size() / 4; ++f) {
     for (int d = 0; d < 3; ++d) {

@@ -105,6 +105,7 @@ struct Body {
   std::vector<int64_t> faces;  ///< (F, 4) body node indices
   std::vector<uint8_t> wetted; ///< (F): 0 on a symmetry plane of the grid
   long faces_version = 0;
+  long surface_version = 0;  ///< increases whenever faces or wetted change (build(), markWetted())
 
   // the latest state
   std::vector<double> x, v, a, stress, density, mass;

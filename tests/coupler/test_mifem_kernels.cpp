@@ -1429,6 +1429,17 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
     loaded.erase(std::unique(loaded.begin(), loaded.end()), loaded.end());
     ASSERT_LT(loaded.size(), m.nodes());
     p3 = tractionPowerAt(g, w3.w, loaded.size(), loaded.data(), m.x.data(), f3.data());
+    // and its terms in three parts, summed in list order
+    std::vector<double> term(loaded.size(), 7.0);
+    std::vector<uint8_t> used(loaded.size(), 2);
+    pool.run([&](int t) {
+      size_t i0, i1;
+      splitRange(loaded.size(), t, 3, i0, i1);
+      tractionPowerTermsAt(g, w3.w, i0, i1, loaded.data(), m.x.data(), f3.data(), term.data(),
+                           used.data());
+    });
+    const double p3t = tractionPowerTermsSum(loaded.size(), term.data(), used.data());
+    EXPECT_EQ(std::memcmp(&p1, &p3t, sizeof p1), 0) << p1 << " vs " << p3t;
     EXPECT_TRUE(sameBits(f1, f3));
     EXPECT_EQ(std::memcmp(&p1, &p3, sizeof p1), 0) << p1 << " vs " << p3;
     EXPECT_EQ(t1.outside_window, t3[0].outside_window + t3[1].outside_window + t3[2].outside_window);
