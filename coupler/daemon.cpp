@@ -514,6 +514,11 @@ private:
   double wall_pack_ = 0, wall_unpack_ = 0, loop_pack_ = 0, loop_unpack_ = 0;
   std::map<std::string, std::vector<float>> start_skew_;  ///< per participant, s (collect())
   double work_euler_ = 0, work_lagrange_ = 0;
+  // coupledLoop()'s phases (css-offset), summary timing.coupler_phases_ms_per_step
+  enum { kPhAssembleLagrange, kPhBackground, kPhMirror, kPhPackEuler, kPhAssembleEuler, kPhBody,
+         kPhCount };
+  double phase_[kPhCount] = {};
+  Json phase_timing_;
   double beta_ = 0;
   double beta_dt_ = 0, beta_z_ = 0, beta_m_ = 0;  ///< the dt, Z_E and m that beta_ was computed with
   // added-mass stabilisation (coupling.stabilization; coupler/stabilization.hpp)
@@ -662,16 +667,20 @@ inline bool nonzeroBits(double v) {
 }
 
 /// Copy the sub-box `sub` of an array over box `from` (x fastest, `comps` values per item) into
-/// a compact array over `sub`, row by row.
-void gatherRows(const Box3& from, const Box3& sub, int comps, const double* src, double* dst) {
+/// a compact array over `sub`, row by row; part `part` of `parts` equal ranges of the rows.
+void gatherRows(const Box3& from, const Box3& sub, int comps, const double* src, double* dst,
+                int part = 0, int parts = 1) {
   const long nx = from.hi[0] - from.lo[0], ny = from.hi[1] - from.lo[1];
   const size_t row = static_cast<size_t>(comps) * static_cast<size_t>(sub.hi[0] - sub.lo[0]);
-  for (long k = sub.lo[2]; k < sub.hi[2]; ++k)
-    for (long j = sub.lo[1]; j < sub.hi[1]; ++j) {
-      const long w = (sub.lo[0] - from.lo[0]) + nx * ((j - from.lo[1]) + ny * (k - from.lo[2]));
-      std::memcpy(dst, src + static_cast<size_t>(comps) * w, row * sizeof(double));
-      dst += row;
-    }
+  const long sy = sub.hi[1] - sub.lo[1], rows = sy * (sub.hi[2] - sub.lo[2]);
+  const long r0 = rows * part / parts, r1 = rows * (part + 1) / parts;
+  dst += row * static_cast<size_t>(r0);
+  for (long r = r0; r < r1; ++r) {
+    const long j = sub.lo[1] + r % sy, k = sub.lo[2] + r / sy;
+    const long w = (sub.lo[0] - from.lo[0]) + nx * ((j - from.lo[1]) + ny * (k - from.lo[2]));
+    std::memcpy(dst, src + static_cast<size_t>(comps) * w, row * sizeof(double));
+    dst += row;
+  }
 }
 }  // namespace
 
@@ -754,15 +763,23 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
                        : nullptr;
       double* pv = pin ? m.addF64("node_pin_velocity", {static_cast<uint64_t>(nodes.count()), 3})
                        : nullptr;
-      if (!nodes.empty()) {
-        gatherRows(wnodes, nodes, 3, bg_.node_force.data(), f);
-        gatherRows(wnodes, nodes, 1, bg_.node_dmass.data(), dm);
-        if (pin) {
-          gatherRows(wnodes, nodes, 1, bg_.node_pin_weight.data(), pw);
-          gatherRows(wnodes, nodes, 3, bg_.node_pin_velocity.data(), pv);
+      // the rows over the method's threads (the copies are most of the packing)
+      auto gather = [&](int part, int parts) {
+        if (!nodes.empty()) {
+          gatherRows(wnodes, nodes, 3, bg_.node_force.data(), f, part, parts);
+          gatherRows(wnodes, nodes, 1, bg_.node_dmass.data(), dm, part, parts);
+          if (pin) {
+            gatherRows(wnodes, nodes, 1, bg_.node_pin_weight.data(), pw, part, parts);
+            gatherRows(wnodes, nodes, 3, bg_.node_pin_velocity.data(), pv, part, parts);
+          }
         }
+        if (!cells.empty()) gatherRows(wcells, cells, 1, bg_.fraction.data(), fr, part, parts);
+      };
+      if (nodes.count() + cells.count() > 4096) {
+        method_->parallel(gather);
+      } else {
+        gather(0, 1);
       }
-      if (!cells.empty()) gatherRows(wcells, cells, 1, bg_.fraction.data(), fr);
     }
     const bool totals = flags & flag::kTotals;
     const Box3 rc = totals ? block : reply.intersect(block);
@@ -773,6 +790,7 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
     m.add("reply_nodes_hi", DType::I64, {3}, rn.hi.data());
     k.awaiting = step_;
     k.data.reset();
+    method_->prepare(false);  // the solvers run now: the method's threads sleep
     off_cpu += sendStep(k, std::move(m));
   }
   wall_pack_ += now() - t0 - off_cpu;
@@ -1026,23 +1044,46 @@ void Daemon::assembleLagrange(bool totals) {
           body_.reported_totals.assign(t.begin(), t.end());
         }
       }
-      for (size_t i = 0; i < n; ++i) {
-        if (!part.owned[i] && lagrange_.size() > 1) continue;
-        const int64_t b = part.node[i];
-        for (int d = 0; d < 3; ++d) {
-          body_.x[3 * b + d] = x[3 * i + d];
-          body_.v[3 * b + d] = v[3 * i + d];
-          body_.a[3 * b + d] = a[3 * i + d];
+      // a rank holding the whole body in its order (one rank: its nodes and elements are the
+      // body's, ids assigned in order) is copied as whole arrays
+      auto identity = [](const std::vector<int64_t>& map, size_t count) {
+        if (map.size() != count) return false;
+        int64_t off = 0;
+        for (size_t i = 0; i < count; ++i) off |= map[i] ^ static_cast<int64_t>(i);
+        return off == 0;
+      };
+      if (lagrange_.size() == 1 && identity(part.node, body_.nodes())) {
+        std::memcpy(body_.x.data(), x.data(), 3 * n * sizeof(double));
+        std::memcpy(body_.v.data(), v.data(), 3 * n * sizeof(double));
+        std::memcpy(body_.a.data(), a.data(), 3 * n * sizeof(double));
+        if (totals) std::memcpy(body_.mass.data(), mass.data(), n * sizeof(double));
+      } else {
+        for (size_t i = 0; i < n; ++i) {
+          if (!part.owned[i] && lagrange_.size() > 1) continue;
+          const int64_t b = part.node[i];
+          for (int d = 0; d < 3; ++d) {
+            body_.x[3 * b + d] = x[3 * i + d];
+            body_.v[3 * b + d] = v[3 * i + d];
+            body_.a[3 * b + d] = a[3 * i + d];
+          }
+          if (totals) body_.mass[b] = mass[i];
         }
-        if (totals) body_.mass[b] = mass[i];
       }
-      for (size_t q = 0; q < e; ++q) {
-        const int64_t b = part.elem[q];
-        if (!(rho[q] > 0) && body_.alive[b]) {
-          throw wire::ProtocolError(strf("element_density[%zu] = %g is not positive", q, rho[q]));
+      const bool whole = identity(part.elem, body_.elems());
+      bool positive = true;  // (branch-free over the elements; the message from the loop below)
+      for (size_t q = 0; q < e && whole; ++q) positive &= !(!(rho[q] > 0) && body_.alive[q]);
+      if (whole && positive) {
+        std::memcpy(body_.stress.data(), s.data(), 6 * e * sizeof(double));
+        std::memcpy(body_.density.data(), rho.data(), e * sizeof(double));
+      } else {
+        for (size_t q = 0; q < e; ++q) {
+          const int64_t b = part.elem[q];
+          if (!(rho[q] > 0) && body_.alive[b]) {
+            throw wire::ProtocolError(strf("element_density[%zu] = %g is not positive", q, rho[q]));
+          }
+          for (int c = 0; c < 6; ++c) body_.stress[6 * b + c] = s[6 * q + c];
+          body_.density[b] = rho[q];
         }
-        for (int c = 0; c < 6; ++c) body_.stress[6 * b + c] = s[6 * q + c];
-        body_.density[b] = rho[q];
       }
     } catch (const wire::ProtocolError& ex) {
       reply(k.id, std::string("rejected DATA: ") + ex.what());
@@ -1440,6 +1481,7 @@ void Daemon::writeSummary(const std::string& status, const std::string& reason, 
     skews[part] = o;
   }
   timing["start_skew_us"] = skews;
+  if (finished_) timing["coupler_phases_ms_per_step"] = phase_timing_;
   j["timing"] = timing;
   if (link_) {
     // what the daemon's socket carried (docs/protocol.md §7): array bytes by shared segment and
@@ -1642,6 +1684,14 @@ void Daemon::coupledLoop() {
     power_prev = st.power_background;
   }
   double t = 0, dt_prev = 0, next_output = every;
+  // the wall time of the loop's phases (summary: timing.coupler_phases)
+  std::fill(std::begin(phase_), std::end(phase_), 0.0);
+  auto lap = [&](int i, double& t0) {
+    const double t1 = now();
+    phase_[i] += t1 - t0;
+    t0 = t1;
+  };
+  const PhaseTimes method0 = method_->phaseTimes();
   const double loop_start = now();
   while (t < t_end * (1 - 1e-12)) {
     if (step_ >= scene_.info.max_steps) {
@@ -1690,12 +1740,15 @@ void Daemon::coupledLoop() {
         w_l += walls(lagrange_);
       }
       const double tc = now();
+      method_->prepare();  // backgroundForce() follows
       assembleLagrange(totals);
       double wl = 0;
       for (size_t i = 0; i < body_.nodes(); ++i)
         for (int d = 0; d < 3; ++d) wl += f_use[3 * i + d] * (body_.x[3 * i + d] - x_old[3 * i + d]);
       work_lagrange_ += wl;
-      t_comp += now() - tc;
+      const double te = now();
+      phase_[kPhAssembleLagrange] += te - tc;
+      t_comp += te - tc;
       return wl;
     };
 
@@ -1727,16 +1780,26 @@ void Daemon::coupledLoop() {
       const Box3 next = windowAround();
       // the body's velocity moved to the end of this background step, t^{n+1/2}: from
       // v^{n-1/2} by (dt_prev + dt) / 2 a^{n-1} (second order; t^n would lag by dt/2)
+      double tp = tc;
       method_->backgroundForce(bg_, body_, dte_step, dte_step, st);
+      method_->prepare();  // sendEuler()'s gathers follow
+      lap(kPhBackground, tp);
       mirrorSymmetryPlanes();
+      lap(kPhMirror, tp);
       t_comp += now() - tc;
+      double pk = wall_pack_;
       sendEuler(dte_step, t - 0.5 * dt_prev, flag::kReplyArrays | (final ? 0u : tot), true, next);
+      phase_[kPhPackEuler] += wall_pack_ - pk;
       collect("euler", strf("step %ld", step_));
       w_e += walls(euler_);
       tc = now();
+      tp = tc;
+      method_->prepare();  // bodyForce() follows
       bg_.setWindow(next);
       assembleEuler(totals && !final);
+      lap(kPhAssembleEuler, tp);
       method_->bodyForce(bg_, body_, f_now, st);
+      lap(kPhBody, tp);
       work_e = 0.5 * (power_prev + st.power_background) * dt;
       power_prev = st.power_background;
       t_comp += now() - tc;
@@ -1822,6 +1885,30 @@ void Daemon::coupledLoop() {
   }
   wall_loop_ = now() - loop_start;
   finished_  = true;
+  {
+    // per coupled step, in ms: the daemon's phases, the method's (wall, of it in the pool's
+    // runs and the caller's wait there) and the whole loop's steps
+    const double per = step_ > 0 ? 1e3 / static_cast<double>(step_) : 0.0;
+    Json ph = Json::object();
+    static const char* kNames[kPhCount] = {"assemble_lagrange", "background_force", "mirror",
+                                           "pack_euler", "assemble_euler", "body_force"};
+    for (int i = 0; i < kPhCount; ++i) ph[kNames[i]] = per * phase_[i];
+    const PhaseTimes m1 = method_->phaseTimes();
+    for (int i = 0; i < PhaseTimes::kCount; ++i) {
+      Json o = Json::object();
+      o["wall"]     = per * (m1.wall[i] - method0.wall[i]);
+      o["parallel"] = per * (m1.parallel[i] - method0.parallel[i]);
+      o["wait"]     = per * (m1.wait[i] - method0.wait[i]);
+      ph[std::string("method_") + PhaseTimes::kNames[i]] = o;
+    }
+    Json pool = Json::object();
+    pool["runs_per_step"] = per * 1e-3 * static_cast<double>(m1.runs - method0.runs);
+    pool["extra_parts"]   = static_cast<double>(m1.extra_parts - method0.extra_parts);
+    const long wakes = m1.wakes - method0.wakes;
+    pool["wake_us_mean"] = wakes > 0 ? 1e6 * (m1.wake_s - method0.wake_s) / wakes : 0.0;
+    ph["pool"] = pool;
+    phase_timing_ = ph;
+  }
   // the run is complete: tell everyone, collect the BYEs
   for (auto& [id, k] : ranks_) {
     Message m(Type::Stop);

@@ -3,6 +3,7 @@
 // is one new file implementing this interface plus one line in makeMethod() (coupler/method.cpp).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -20,6 +21,20 @@ struct MethodStats {
   double artificial_volume = 0;  ///< m^3, sum of the artificial volume over the cells
 };
 
+/// Wall seconds of a method's phases, summed over the calls (the daemon reports the coupled
+/// loop's in summary.json, timing.coupler_phases; docs/coupling.md, Performance): per phase the
+/// wall time, of it the time inside the thread pool's runs, and of that the calling thread's
+/// wait for the other threads' parts (the rest of the wall time is serial).
+struct PhaseTimes {
+  static constexpr int kCount = 5;
+  static constexpr const char* kNames[kCount] = {"sample", "deposit", "pin", "force", "traction"};
+  double wall[kCount] = {}, parallel[kCount] = {}, wait[kCount] = {};
+  // the pool's (Workers::Stats): runs, the parts its calling thread ran beyond its own (a
+  // worker late), the other threads' first claims and their seconds after the runs' starts
+  long runs = 0, extra_parts = 0, wakes = 0;
+  double wake_s = 0;
+};
+
 class Method {
 public:
   virtual ~Method() = default;
@@ -35,6 +50,15 @@ public:
   /// `v_shift` (s) moves the body's half-step velocities in time by v_shift * a.
   virtual void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
                                MethodStats& stats) = 0;
+  /// A call (or parallel()) is coming soon: wake any threads of the method's own
+  /// (coupling.threads), so that the daemon's work before it hides their wake-up; `soon` false:
+  /// none is (the threads sleep again, e.g. before the solvers run).
+  virtual void prepare(bool soon = true) { (void)soon; }
+  /// f(part, parts) for every part on the method's threads (the daemon's own parallel work,
+  /// e.g. the STEP's gathers); f must not throw.
+  virtual void parallel(const std::function<void(int, int)>& f) { f(0, 1); }
+  /// The phases' wall times so far (none for a method without them).
+  virtual PhaseTimes phaseTimes() const { return {}; }
 };
 
 /// The method the scene names (coupling.method). Throws SceneError for an unknown one.
