@@ -57,3 +57,33 @@ def box_mesh(lower, upper, cells):
                               nid(i, j, k + 1), nid(i + 1, j, k + 1), nid(i + 1, j + 1, k + 1),
                               nid(i, j + 1, k + 1)])
     return nodes, np.array(hexes)
+
+
+def contents(path: Path) -> dict:
+    """Every dataset and attribute of an HDF5 file by path (`group/name@attr` for attributes),
+    leaving out the wall-time series (`wall_*`), which differ from run to run."""
+    out = {}
+    with h5py.File(path, "r") as f:
+        def visit(name, obj):
+            for k, v in obj.attrs.items():
+                out[f"{name}@{k}"] = np.asarray(v)
+            if isinstance(obj, h5py.Dataset) and not name.rsplit("/", 1)[-1].startswith("wall_"):
+                out[name] = np.asarray(obj[()])
+        visit("/", f)
+        f.visititems(visit)
+    return out
+
+
+def assert_runs_bitwise_equal(a_dir: Path, b_dir: Path,
+                              names=("euler.h5", "lagrange.h5", "coupler.h5")) -> int:
+    """Assert that two run directories' output files hold the same datasets and attributes, bit
+    for bit (wall times aside); returns how many were compared."""
+    compared = 0
+    for name in names:
+        a, b = contents(Path(a_dir) / name), contents(Path(b_dir) / name)
+        assert set(a) == set(b), name
+        for key in a:
+            assert a[key].dtype == b[key].dtype and a[key].shape == b[key].shape, (name, key)
+            assert a[key].tobytes() == b[key].tobytes(), f"{name}:{key} differs"
+            compared += 1
+    return compared

@@ -8,31 +8,18 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import celeris
 from celeris.launch import executable
 
-h5py = pytest.importorskip("h5py")
+pytest.importorskip("h5py")
+from h5_files import assert_runs_bitwise_equal  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.skipif(
     not all(executable(n).exists() for n in ("coupler", "euler", "lagrange")),
     reason="the coupled executables are not built")
-
-
-def contents(path: Path) -> dict:
-    out = {}
-    with h5py.File(path, "r") as f:
-        def visit(name, obj):
-            for k, v in obj.attrs.items():
-                out[f"{name}@{k}"] = np.asarray(v)
-            if isinstance(obj, h5py.Dataset) and not name.rsplit("/", 1)[-1].startswith("wall_"):
-                out[name] = np.asarray(obj[()])
-        visit("/", f)
-        f.visititems(visit)
-    return out
 
 
 def run(tmp_path: Path, bulk: str) -> tuple[Path, dict]:
@@ -59,13 +46,6 @@ def test_shared_memory_gives_the_frame_path_results_bitwise(tmp_path):
     assert tz["sent"]["segment_bytes"] == tz["received"]["segment_bytes"] == 0
     assert ts["sent"]["frame_bytes"] == 0  # every STEP array in the segments
     assert seg > 0.99 * moved["shm"]  # the rest: the body's MESH
-    compared = 0
-    for name in ("euler.h5", "lagrange.h5", "coupler.h5"):
-        a, b = contents(shm_dir / name), contents(zmq_dir / name)
-        assert set(a) == set(b), name
-        for key in a:
-            assert a[key].dtype == b[key].dtype and a[key].shape == b[key].shape, key
-            assert a[key].tobytes() == b[key].tobytes(), f"{name}:{key} differs"
-            compared += 1
+    compared = assert_runs_bitwise_equal(shm_dir, zmq_dir)
     print(f"{compared} datasets and attributes bitwise equal")
     assert compared > 50

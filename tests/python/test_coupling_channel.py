@@ -16,7 +16,7 @@ import pytest
 import celeris
 from celeris.launch import executable
 
-from test_coupling_bulk import contents
+from h5_files import contents
 
 h5py = pytest.importorskip("h5py")
 

@@ -17,7 +17,7 @@ import pytest
 import celeris
 from celeris.launch import executable
 
-from test_coupling_bulk import contents
+from h5_files import assert_runs_bitwise_equal
 
 h5py = pytest.importorskip("h5py")
 
@@ -60,13 +60,6 @@ def test_the_in_place_diagonal_reply_gives_the_gathered_full_reply_bitwise(tmp_p
     assert saved > 0 and saved % 24 == 0
     assert 100 * 100 <= per_step / 24 <= 400 * 100, per_step / 24
     assert saved < 0.5 * got["old"]
-    compared = 0
-    for name in ("euler.h5", "lagrange.h5", "coupler.h5"):
-        a, b = contents(new_dir / name), contents(old_dir / name)
-        assert set(a) == set(b), name
-        for key in a:
-            assert a[key].dtype == b[key].dtype and a[key].shape == b[key].shape, key
-            assert a[key].tobytes() == b[key].tobytes(), f"{name}:{key} differs"
-            compared += 1
+    compared = assert_runs_bitwise_equal(new_dir, old_dir)
     print(f"{compared} datasets and attributes bitwise equal")
     assert compared > 50
