@@ -137,15 +137,19 @@ public:
       planes_.resize(np * static_cast<size_t>(nt));
       pinHints(bg, body);
       const size_t ne = body.elems();
-      const size_t nl = pinListsSize(ne);
-      pin_lists_.resize(nl * static_cast<size_t>(nt));
+      const size_t mapw = (pinMapsBytes(ne) + sizeof(double) - 1) / sizeof(double);
+      pin_formed_.resize(ne * static_cast<size_t>(nt));
       const size_t ns = static_cast<size_t>((w.nn[0] + 1) * (w.nn[1] + 1) * (w.nn[2] + 1));
       pin_pending_.resize(ns * static_cast<size_t>(nt));
+      if (pin_maps_size_ < mapw * static_cast<size_t>(nt)) {  // scratch: not zeroed
+        pin_maps_size_ = mapw * static_cast<size_t>(nt);
+        pin_maps_.reset(new double[pin_maps_size_]);
+      }
       workers_.run([&](int t) {
         size_t i0, i1;
         splitRange(static_cast<size_t>(w.nn[axis]), t, nt, i0, i1);
-        PinCache cache{pin_hint_.data(), pin_lists_.data() + nl * t,
-                       pin_pending_.data() + ns * t};
+        PinCache cache{pin_hint_.data(), pin_formed_.data() + ne * t,
+                       pin_maps_.get() + mapw * t, pin_pending_.data() + ns * t};
         interfaceVelocityNodes(bg.geom, w, axis, static_cast<long>(i0), static_cast<long>(i1),
                                ne, body.hex8.data(), body.alive.data(), body.x.data(),
                                body.v.data(), body.a.data(), v_shift, bg.node_pin_weight.data(),
@@ -429,8 +433,10 @@ private:
   std::vector<int64_t> elem_;
   // pin's hints between steps (pinHints()): per node of the window box hint_box_, for the mesh
   // with hint_elems_ elements and surface version hint_faces_
-  std::vector<int32_t> pin_hint_, hint_next_;
-  std::vector<int32_t> pin_lists_, pin_pending_;  ///< per thread, the kernel's scratch (PinCache)
+  std::vector<int32_t> pin_hint_, hint_next_, pin_pending_;
+  std::vector<uint8_t> pin_formed_;  ///< per thread, the kernel's scratch (PinCache)
+  std::unique_ptr<double[]> pin_maps_;
+  size_t pin_maps_size_ = 0;
   Box3 hint_box_;
   size_t hint_elems_ = 0;
   long hint_faces_   = -1;

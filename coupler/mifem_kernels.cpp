@@ -1682,7 +1682,9 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
                          target, scratch, room ? weight : nullptr);
 }
 
-size_t pinListsSize(size_t n_elem) noexcept { return 2 * n_elem; }
+size_t pinMapsBytes(size_t n_elem) noexcept {
+  return n_elem * sizeof(ElementMaps) + alignof(ElementMaps);
+}
 
 void shiftPinHints(const long old_lo[3], const long old_nn[3], const int32_t* old_hint,
                    const long lo[3], const long nn[3], int32_t* hint) noexcept {
@@ -1729,32 +1731,28 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   //    0 and no hint here, their only writes). Per node row the up to four cell rows around it
   //    (a missing one repeated): a node i is to locate when cell i - 1 or cell i of one of them
   //    has a fraction.
-  // 1b. temporal coherence (PinCache): a node to locate with a hint (the alive element it lay
-  //     inside at the last call) is tried there first. The pass over the rows links each such
-  //     node into its element's list (head[e], links in cache->pending by node); then element by
-  //     element in the order first hinted, its polynomials and inverse formed once (on the
-  //     stack) and its nodes tried in a row (rows in x visit another element per node: maps of
-  //     all the elements, formed once and kept, were re-read from L2 for every node). A node
-  //     still inside it (the search's rule: clamped point within the snap) is done, the others
-  //     (moved out, outside the body now, a hint to a dead element or past the mesh) are left to
-  //     the search. Every node's operations are those of its own element alone: the same bits
-  //     in any order.
+  // 1b. temporal coherence (PinCache), in the same pass: a node to locate with a hint (the
+  //     alive element it lay inside at the last call) is tried there first, in node order,
+  //     each hinted element's polynomials and inverse formed once per call (cache->maps); a
+  //     node still inside it (the search's rule: clamped point within the snap) is done, the
+  //     others (moved out, outside the body now, a hint to a dead element or past the mesh) are
+  //     left to the search
   long pending = 0;  // nodes to locate
   long hits    = 0;  // located by their hint (cache->hits)
-  int32_t* hint  = cache ? cache->elem : nullptr;
-  int32_t* head  = nullptr;  // per element its last linked node, -1 none (cache->lists)
-  int32_t* order = nullptr;  // the elements with a node, in the order first linked
-  int32_t* link  = cache ? cache->pending : nullptr;  // per node the next of its element's list
-  long n_order   = 0;
+  int32_t* hint    = cache ? cache->elem : nullptr;
+  uint8_t* made    = nullptr;  // cache->formed, zeroed at the first hint tried
+  ElementMaps* maps = nullptr;
   for (long k = nlo[2]; k < nhi[2]; ++k) {
+    const long gk  = w.lo[2] + k;
     const long ka  = k > 0 ? k - 1 : k, kb = k < w.nc[2] ? k : k - 1;  // the cell planes
     for (long j = nlo[1]; j < nhi[1]; ++j) {
-      const long row = ny * j + nz * k;
+      const long gj = w.lo[1] + j, row = ny * j + nz * k;
       const long ja = j > 0 ? j - 1 : j, jb = j < w.nc[1] ? j : j - 1;  // the cell rows
       const double* f0 = w.fraction + sy * ja + sz * ka;
       const double* f1 = w.fraction + sy * jb + sz * ka;
       const double* f2 = w.fraction + sy * ja + sz * kb;
       const double* f3 = w.fraction + sy * jb + sz * kb;
+      const double yn = g.lower[1] + gj * g.h[1], zn = g.lower[2] + gk * g.h[2];
       auto cellOn = [&](long c) {  // cell c of the four rows, c in [0, nc[0])
         return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
       };
@@ -1786,31 +1784,30 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         if (!hint) continue;
         const int32_t e = hint[n];  // negative: past the mesh as unsigned
         if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
-        if (!head) {
-          head = cache->lists, order = cache->lists + n_elem;
-          std::fill(head, head + n_elem, -1);
+        if (!made) {
+          made = cache->formed;
+          std::fill(made, made + n_elem, 0);
+          maps = reinterpret_cast<ElementMaps*>(
+              (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+              ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
         }
-        if (head[e] < 0) order[n_order++] = e;
-        link[n] = head[e], head[e] = static_cast<int32_t>(n);
-      }
-    }
-  }
-  for (long q = 0; q < n_order; ++q) {
-    const int32_t e = order[q];
-    el.form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
-    for (int32_t n = head[e]; n >= 0; n = link[n]) {
-      const long k = n / nz, j = (n - nz * k) / ny, i = n - nz * k - ny * j;
-      const V4 xn = {g.lower[0] + (w.lo[0] + i) * g.h[0], g.lower[1] + (w.lo[1] + j) * g.h[1],
-                     g.lower[2] + (w.lo[2] + k) * g.h[2], 0.0};
-      V4 xi;
-      double dd;
-      if (el.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
-        scratch[n] = 0;
-        weight[n]  = 1.0;  // step 3's
-        --pending;
-        ++hits;
-        const V4 vc = el.VP.at(xi[0], xi[1], xi[2]);
-        for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+        ElementMaps& m = maps[e];
+        if (!made[e]) {
+          m.form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+          made[e] = 1;
+        }
+        const long gi = w.lo[0] + i;
+        const V4 xn = {g.lower[0] + gi * g.h[0], yn, zn, 0.0};
+        V4 xi;
+        double dd;
+        if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
+          scratch[n] = 0;
+          weight[n]  = 1.0;  // step 3's
+          --pending;
+          ++hits;
+          const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
+          for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+        }
       }
     }
   }

@@ -280,26 +280,25 @@ void interfaceVelocity(const GridGeom& g, const WindowView& w, size_t n_elem, co
 
 /// The pin's memory between calls (coupling.interface_velocity: pin; temporal coherence): per
 /// window node the element it was found inside at the last call. A hint only: every call tries
-/// each node to locate in its hinted element first and keeps the result when the node is still
-/// inside it by the search's own rule (the same inverse, clamp and snap; a hint to a dead
-/// element or past the mesh is not used); the other nodes are searched as without the cache.
-/// The hinted nodes are tried element by element (each element's polynomials and inverse formed
-/// once, its nodes right after: its data stays in registers and L1), through per-element lists
-/// of nodes in `lists` and `pending`. On return each node of the call hints the element it lies
-/// inside, -1 for none. `elem` is shared by the calls on disjoint node ranges (each writes its
-/// own nodes only); `lists` and `pending` are each call's own.
+/// each node to locate in its hinted element first (its polynomials and inverse formed once per
+/// call, into `maps`) and keeps the result when the node is still inside it by the search's own
+/// rule (the same inverse, clamp and snap; a hint to a dead element or past the mesh is not
+/// used); the other nodes are searched as without the cache. On return each node of the call
+/// hints the element it lies inside, -1 for none. `elem` is shared by the calls on disjoint
+/// node ranges (each writes its own nodes only); `formed` and `maps` are each call's own.
 struct PinCache {
-  int32_t* elem  = nullptr;  ///< (window nodes) in/out; -1: no hint
-  int32_t* lists = nullptr;  ///< scratch, pinListsSize(n_elem) entries
-  /// scratch, (nn[0] + 1) (nn[1] + 1) (nn[2] + 1) of the window: first the links of the
-  /// hinted nodes' lists, then for the search a table that skips exactly the elements whose box
-  /// holds no node left to locate
+  int32_t* elem   = nullptr;  ///< (window nodes) in/out; -1: no hint
+  uint8_t* formed = nullptr;  ///< scratch, n_elem bytes
+  void* maps      = nullptr;  ///< scratch, pinMapsBytes(n_elem) bytes
+  /// scratch (may be null), (nn[0] + 1) (nn[1] + 1) (nn[2] + 1) of the window: the search
+  /// skips exactly the elements whose box holds no node left to locate (the node planes'
+  /// test otherwise)
   int32_t* pending = nullptr;
-  long hits        = 0;  ///< out: the call's nodes located in their hinted element
+  long hits       = 0;        ///< out: the call's nodes located in their hinted element
 };
 
-/// Entries of PinCache::lists for a body of n_elem elements.
-size_t pinListsSize(size_t n_elem) noexcept;
+/// Bytes of PinCache::maps for a body of n_elem elements.
+size_t pinMapsBytes(size_t n_elem) noexcept;
 
 /// The hints of a window box's nodes (global nodes [old_lo, old_lo + old_nn), x fastest) moved
 /// to another box's (lo, nn): the same global node keeps its hint, the new nodes get none (-1).

@@ -1478,14 +1478,16 @@ long pinParts(Workers& pool, int parts, int axis, const GridGeom& g, const Windo
   wgt.assign(nn, 7.0), tgt.assign(3 * nn, 7.0);
   std::vector<double> scratch(nn, 7.0), planes(parts * np, 7.0);
   std::vector<PinCache> cache(parts);
-  const size_t nl = pinListsSize(m.elems());
-  std::vector<int32_t> lists(parts * nl, 7);
+  std::vector<uint8_t> formed(parts * m.elems(), 7);
+  const size_t mapw = pinMapsBytes(m.elems()) / sizeof(double) + 1;
+  std::vector<double> maps(parts * mapw, 7.0);
   const long ns = (w.nn[0] + 1) * (w.nn[1] + 1) * (w.nn[2] + 1);
   std::vector<int32_t> pending(parts * ns, 7);
   const long n = w.nn[axis];
   pool.run([&](int t) {
     if (t >= parts) return;
-    cache[t] = PinCache{hint, lists.data() + t * nl, pending.data() + t * ns};
+    cache[t] = PinCache{hint, formed.data() + t * m.elems(), maps.data() + t * mapw,
+                        pending.data() + t * ns};
     interfaceVelocityNodes(g, w, axis, n * t / parts, n * (t + 1) / parts, m.elems(),
                            m.hex.data(), alive, m.x.data(), v.data(), a.data(), vs, wgt.data(),
                            tgt.data(), scratch.data(), planes.data() + t * np,
