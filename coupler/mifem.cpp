@@ -324,12 +324,6 @@ private:
   /// those whose box reaches the slab past their box's first test).
   void depositCells(Background& bg, WindowView& w, KernelCounts& c) {
     const int nt = workers_.size();
-    // the deposit's first-touch stamps (WindowView::dep_stamp): not zeroed per pass; afresh
-    // when the window's cell count changes (window-local indices) or the epoch wraps
-    const size_t ncells = static_cast<size_t>(w.cells());
-    if (dep_stamp_.size() != ncells || ++dep_epoch_ == 0) dep_stamp_.assign(ncells, 0), dep_epoch_ = 1;
-    w.dep_stamp = dep_stamp_.data();
-    w.dep_epoch = dep_epoch_;
     int axis = 0;
     for (int d = 1; d < 3; ++d) axis = w.nc[d] > w.nc[axis] ? d : axis;
     if (nt == 1 || w.nc[axis] < 2 * nt) {
@@ -420,8 +414,6 @@ private:
   Workers workers_;
   PhaseTimes phases_;
   SampleReach reach_;  ///< of the samples' boxes (sample(), for depositBoxesSlab())
-  std::vector<uint32_t> dep_stamp_;  ///< depositCells(): WindowView::dep_stamp
-  uint32_t dep_epoch_ = 0;
   std::vector<double> face_force_, bottom_, planes_, power_term_;
   std::vector<uint8_t> power_used_;
   std::vector<size_t> wet_faces_;  ///< bodyForce(): the wetted faces

@@ -536,16 +536,12 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
                         const DepositSlab* slab, KernelCounts& counts, BoxOf&& box_of,
                         const long* tlo = nullptr, const long* thi = nullptr) {
   forSlabCells(w, slab, [&](long c) { w.real_state[c] = 0; });
-  uint32_t* __restrict stamp = w.dep_stamp;
-  const uint32_t epoch       = w.dep_epoch;
-  if (!stamp) {
-    forSlabCells(
-        w, slab,
-        [&](long c) {
-          for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
-        },
-        tlo, thi);
-  }
+  forSlabCells(
+      w, slab,
+      [&](long c) {
+        for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
+      },
+      tlo, thi);
   // the slab counts the samples whose centre cell, clamped to the window, it holds (the first
   // slab those outside the grid)
   const bool first_slab = !slab || slab->lo <= w.lo[slab->axis];
@@ -584,18 +580,7 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
       double* d = dep + kDepLanes * c;
       for (int i = 0; i < 4; ++i) store4(d + 4 * i, load4(d + 4 * i) + f * lanes[i]);
     };
-    // the first add to a cell in this pass: its old lanes masked to +0 (the same sums to the
-    // bit as after zeroing: +0 + x), without a branch
-    auto add_stamped = [&](long c, double f) __attribute__((always_inline)) {
-      double* d = dep + kDepLanes * c;
-      const V4i keep = V4i{} - static_cast<long>(stamp[c] == epoch);
-      stamp[c] = epoch;
-      for (int i = 0; i < 4; ++i) {
-        const V4 old = __builtin_bit_cast(V4, __builtin_bit_cast(V4i, load4(d + 4 * i)) & keep);
-        store4(d + 4 * i, old + f * lanes[i]);
-      }
-    };
-    const bool ok = stamp ? depositSample(wc, box, slab, add_stamped) : depositSample(wc, box, slab, add);
+    const bool ok = depositSample(wc, box, slab, add);
     if (!ok && counted) {
       ++counts.outside_window;
       if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
@@ -612,7 +597,7 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
     for (long i = i0; i < a; ++i) w.art_volume[row + i] = 0, w.fraction[row + i] = 0;
     for (long i = a; i < b; ++i) {
       const long c    = row + i;
-      w.art_volume[c] = !stamp || stamp[c] == epoch ? w.deposit[kDepLanes * c + kDepVolume] : 0.0;
+      w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
       const double f  = w.art_volume[c] / cell_volume;
       w.fraction[c]   = f > 1 ? 1 : f;
     }

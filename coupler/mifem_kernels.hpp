@@ -51,11 +51,6 @@ struct WindowView {
   // the body deposited on the cells (depositBody(); not used by indicator()): per cell the
   // kDepLanes values of DepositLane, packed so that a sample adds to a cell in 4 vector ops
   double* deposit = nullptr;  ///< (cells, kDepLanes)
-  // optional (depositBoxesSlab()): with dep_stamp, the deposit is not zeroed first: a cell's
-  // first add of the pass (dep_stamp[c] != dep_epoch) adds to +0 and stamps it, and a cell the
-  // pass did not reach keeps stale lanes (its art_volume is 0: no kernel reads them)
-  uint32_t* dep_stamp = nullptr;  ///< (cells)
-  uint32_t dep_epoch  = 0;        ///< this pass's stamp (never 0 with dep_stamp)
   // outputs of couplingForce()
   double* node_force = nullptr;  ///< (nodes, 3) N
   double* node_dmass = nullptr;  ///< (nodes) kg

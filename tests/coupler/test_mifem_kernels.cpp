@@ -1362,24 +1362,6 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
         });
         EXPECT_TRUE(sameBits(w6.deposit, w4.deposit) && sameBits(w6.av, w4.av) &&
                     sameBits(w6.frac, w4.frac)) << "reach, axis " << axis;
-        // with first-touch stamps (as Mifem::depositCells): no zeroing; a cell's first add of
-        // a pass adds to +0 whatever its lanes hold (garbage 7.0, then the last pass's sums),
-        // so twice in a row the serial, fully zeroed deposit on every reached cell, to the bit
-        SubWin w7(wb[0], wb[1]);
-        std::vector<uint32_t> stamp(w7.av.size(), 4);
-        for (uint32_t epoch : {5u, 6u}) {
-          w7.w.dep_stamp = stamp.data(), w7.w.dep_epoch = epoch;
-          KernelCounts d7[3];
-          pool.run([&](int t) {
-            depositBoxesSlab(g, w7.w, s3.n, boxes.data(), s3.w.data(), s3.v.data(), s3.a.data(),
-                             s3.rho.data(), s3.sig.data(), &slab[t], d7[t], &reach);
-          });
-          EXPECT_TRUE(sameDeposits(w1.av, w1.deposit, w7.deposit) && sameBits(w1.av, w7.av) &&
-                      sameBits(w1.frac, w7.frac)) << "stamps, axis " << axis << " epoch " << epoch;
-          w7.stress = w1.stress, w7.density = w1.density, w7.vel = w1.vel;
-          couplingForceCells(g, w7.w, 1e-6, 3e-7, nullptr);
-          EXPECT_TRUE(sameBits(w5.force, w7.force) && sameBits(w5.dm, w7.dm)) << "stamps, axis " << axis;
-        }
         EXPECT_EQ(d1.outside_window, d4[0].outside_window + d4[1].outside_window + d4[2].outside_window);
         EXPECT_EQ(d1.outside_grid, d4[0].outside_grid + d4[1].outside_grid + d4[2].outside_grid);
       }
