@@ -1299,17 +1299,18 @@ inline void nodePower(const NodeLanes& L, const WindowView& w, const double* x,
 }
 
 /// Background side of the interface power: sum_a f_a . v^E(x_a) = int t . (sum_a N_a v^E(x_a))
-/// (the background velocity interpolated at the loaded nodes, once per node), in node order.
-inline double backgroundPower(const GridGeom& g, const WindowView& w, size_t n_nodes,
-                              const double* x, const double* node_force) {
+/// (the background velocity interpolated at the loaded nodes, once per node), in node order:
+/// the nodes 0 .. n-1, or the n listed in `nodes`.
+inline double backgroundPower(const GridGeom& g, const WindowView& w, size_t n,
+                              const int64_t* nodes, const double* x, const double* node_force) {
   const NodeLanes L(g, w);
   double power = 0;
-  for (size_t i = 0; i < n_nodes; i += 4) {
-    const int n = n_nodes - i < 4 ? static_cast<int>(n_nodes - i) : 4;
+  for (size_t i = 0; i < n; i += 4) {
+    const int m = n - i < 4 ? static_cast<int>(n - i) : 4;
     double term[4];
     bool used[4];
-    nodePower(L, w, x, node_force, i, n, term, used);
-    for (int k = 0; k < n; ++k) {
+    nodePower(L, w, x, node_force, nodes ? 0 : i, m, term, used, nodes ? nodes + i : nullptr);
+    for (int k = 0; k < m; ++k) {
       if (used[k]) power += term[k];
     }
   }
@@ -1334,7 +1335,7 @@ void traction(const GridGeom& g, WindowView& w, size_t n_nodes, const double* x,
       for (int d = 0; d < 3; ++d) node_force[3 * faces[4 * f + b] + d] += F[d][b];
     }
   }
-  *power_background = backgroundPower(g, w, n_nodes, x, node_force);
+  *power_background = backgroundPower(g, w, n_nodes, nullptr, x, node_force);
 }
 
 void tractionFaces(const GridGeom& g, WindowView& w, const double* x, size_t f_begin,
@@ -1386,18 +1387,7 @@ double tractionPowerTermsSum(size_t n, const double* term, const uint8_t* used) 
 
 double tractionPowerAt(const GridGeom& g, const WindowView& w, size_t n, const int64_t* nodes,
                        const double* x, const double* node_force) noexcept {
-  const NodeLanes L(g, w);
-  double power = 0;
-  for (size_t i = 0; i < n; i += 4) {
-    const int m = n - i < 4 ? static_cast<int>(n - i) : 4;
-    double term[4];
-    bool used[4];
-    nodePower(L, w, x, node_force, 0, m, term, used, nodes + i);
-    for (int k = 0; k < m; ++k) {
-      if (used[k]) power += term[k];
-    }
-  }
-  return power;
+  return backgroundPower(g, w, n, nodes, x, node_force);
 }
 
 void couplingForce(const GridGeom& g, WindowView& w, size_t ns, const double* sx,
