@@ -34,24 +34,60 @@ const std::array<long, 3> kNodesLo{2, 3, 4}, kNodesHi{6, 5, 7};  // 4 x 2 x 3 = 
 const std::array<long, 3> kCellsLo{1, 1, 1}, kCellsHi{3, 2, 2};  // 2 cells
 constexpr uint64_t kNodes = 24, kBoxCells = 2;
 
-/// The coupler's side of one STEP: registers the rank, sends the STEP `fill` completes, and
-/// records the text of an ERROR that comes back (within a few seconds).
+/// The coupler's side of one STEP: registers the rank, sends one STEP, records the text of an
+/// ERROR that comes back, keeps the DATA that answers (then STOP ends the run). Either a force
+/// STEP over kCellsLo..Hi / kNodesLo..Hi that `fill` completes, or (Reply) a STEP with nothing
+/// to apply that asks for the reply arrays over those boxes, WELCOME saying `stress`.
 class FakeCoupler {
 public:
+  struct Reply {
+    std::string stress;  ///< diagonal or full
+  };
   FakeCoupler(const std::string& endpoint, std::function<void(Message&)> fill)
-      : link_(Link::Kind::Router, endpoint, "coupler", Link::Options{0.1, 50}),
-        thread_([this, fill] { run(fill); }) {}
+      : FakeCoupler(endpoint, "", [fill](Message& m) {
+          m.add("cells_lo", DType::I64, {3}, kCellsLo.data());
+          m.add("cells_hi", DType::I64, {3}, kCellsHi.data());
+          m.add("nodes_lo", DType::I64, {3}, kNodesLo.data());
+          m.add("nodes_hi", DType::I64, {3}, kNodesHi.data());
+          fill(m);
+        }) {}
+  FakeCoupler(const std::string& endpoint, const Reply& reply)
+      : FakeCoupler(endpoint, reply.stress, [](Message& m) {
+          m.flags = celeris::wire::flag::kReplyArrays;
+          const std::array<long, 3> zero{0, 0, 0};
+          m.add("cells_lo", DType::I64, {3}, zero.data());
+          m.add("cells_hi", DType::I64, {3}, zero.data());
+          m.add("nodes_lo", DType::I64, {3}, zero.data());
+          m.add("nodes_hi", DType::I64, {3}, zero.data());
+          m.add("reply_cells_lo", DType::I64, {3}, kCellsLo.data());
+          m.add("reply_cells_hi", DType::I64, {3}, kCellsHi.data());
+          m.add("reply_nodes_lo", DType::I64, {3}, kNodesLo.data());
+          m.add("reply_nodes_hi", DType::I64, {3}, kNodesHi.data());
+        }) {}
   ~FakeCoupler() {
     stop_ = true;
     thread_.join();
   }
   std::string errorText() {
-    for (int i = 0; i < 50 && !done_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    waitDone();
     return error_;
   }
+  /// The DATA received (waits a few seconds); null if none came.
+  const Message* data() {
+    waitDone();
+    return got_ ? &data_ : nullptr;
+  }
+  std::string hello_stress;  ///< what the participant's HELLO said of `stress`
 
 private:
-  void run(const std::function<void(Message&)>& fill) {
+  FakeCoupler(const std::string& endpoint, std::string stress,
+              std::function<void(Message&)> step)
+      : link_(Link::Kind::Router, endpoint, "coupler", Link::Options{0.1, 50}),
+        thread_([this, stress, step] { run(stress, step); }) {}
+  void waitDone() {
+    for (int i = 0; i < 50 && !done_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  void run(const std::string& stress, const std::function<void(Message&)>& step) {
     std::string peer;
     bool stepped = false;
     const auto t0 = std::chrono::steady_clock::now();
@@ -59,21 +95,25 @@ private:
       auto ev = link_.receive(50);
       if (ev.kind != Link::Event::Kind::Message) continue;
       if (ev.message.type == Type::Hello) {
-        peer = ev.peer;
+        peer         = ev.peer;
+        hello_stress = ev.message.keyValues()["stress"];
+        std::vector<std::pair<std::string, std::string>> kv{{"method", "mifem"}, {"bulk", "zmq"}};
+        if (!stress.empty()) kv.emplace_back("stress", stress);
         Message w(Type::Welcome);
-        w.text = celeris::wire::keyValueText({{"method", "mifem"}, {"bulk", "zmq"}});
+        w.text = celeris::wire::keyValueText(kv);
         link_.send(peer, std::move(w));
         link_.watch(peer);
       } else if (ev.message.type == Type::Mesh && !stepped) {
         Message m(Type::Step);
         m.step = 1, m.time = 0, m.dt = 1e-6, m.flags = 0;
-        m.add("cells_lo", DType::I64, {3}, kCellsLo.data());
-        m.add("cells_hi", DType::I64, {3}, kCellsHi.data());
-        m.add("nodes_lo", DType::I64, {3}, kNodesLo.data());
-        m.add("nodes_hi", DType::I64, {3}, kNodesHi.data());
-        fill(m);
+        step(m);
         link_.send(peer, std::move(m));
         stepped = true;
+      } else if (ev.message.type == Type::Data) {
+        data_ = std::move(ev.message);
+        got_  = true;
+        link_.send(peer, Message(Type::Stop));
+        done_ = true;
       } else if (ev.message.type == Type::Error) {
         error_ = ev.message.text;
         done_  = true;
@@ -83,8 +123,9 @@ private:
   }
 
   Link link_;
-  std::atomic<bool> stop_{false}, done_{false};
+  std::atomic<bool> stop_{false}, done_{false}, got_{false};
   std::string error_;
+  Message data_;
   std::thread thread_;
 };
 
@@ -97,6 +138,18 @@ celeris::Participant makeEuler(const std::string& ep) {
   p.setGrid({0, 0, 0}, {kCells[0], kCells[1], kCells[2]});
   p.setStableTimeStep(1e-6);
   return p;
+}
+
+/// f() must throw E whose message contains `text` (`why`: the failure's message otherwise).
+template <class E = celeris::CommError, class F>
+void expectThrowNaming(F&& f, const std::string& text, const char* why) {
+  try {
+    f();
+    ADD_FAILURE() << why;
+  } catch (const E& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find(text), std::string::npos) << w;
+  }
 }
 
 /// node item n of the box: a value that tells the item and component apart
@@ -167,14 +220,9 @@ TEST(ParticipantStep, ANonFiniteValueIsRejectedByReadDataNamingIt) {
   std::vector<double> dm(nn), force(3 * nn);
   p.readData("node_mass_increment", dm);  // finite: read
   EXPECT_EQ(dm[kNodesLo[0] + 21 * (kNodesLo[1] + 11 * kNodesLo[2])], 0.5);
-  try {
-    p.readData("node_force", force);
-    FAIL() << "a NaN in node_force must be rejected";
-  } catch (const celeris::CommError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find("non-finite node_force[16] = nan (item 5, component 1) at step 1"),
-              std::string::npos) << w;
-  }
+  expectThrowNaming([&] { p.readData("node_force", force); },
+                    "non-finite node_force[16] = nan (item 5, component 1) at step 1",
+                    "a NaN in node_force must be rejected");
   const std::string err = fake.errorText();
   EXPECT_NE(err.find("node_force[16] = nan is not finite"), std::string::npos) << err;
 }
@@ -188,13 +236,9 @@ TEST(ParticipantStep, ANonFiniteValueIsRejectedByView) {
   });
   auto p = makeEuler(ep);
   p.initialize();
-  try {
-    (void)p.view("node_mass_increment");
-    FAIL() << "an infinite node_mass_increment must be rejected";
-  } catch (const celeris::CommError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find("non-finite node_mass_increment[23] = -inf"), std::string::npos) << w;
-  }
+  expectThrowNaming([&] { (void)p.view("node_mass_increment"); },
+                    "non-finite node_mass_increment[23] = -inf",
+                    "an infinite node_mass_increment must be rejected");
 }
 
 TEST(ParticipantStep, APinWeightOutsideTheUnitIntervalIsRejectedWhenRead) {
@@ -213,14 +257,9 @@ TEST(ParticipantStep, APinWeightOutsideTheUnitIntervalIsRejectedWhenRead) {
   const long nn = (kCells[0] + 1) * (kCells[1] + 1) * (kCells[2] + 1);
   std::vector<double> w(nn), v(3 * nn);
   p.readData("node_pin_velocity", v);
-  try {
-    p.readData("node_pin_weight", w);
-    FAIL() << "a pin weight above 1 must be rejected";
-  } catch (const celeris::CommError& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("node_pin_weight[7] = 1 at step 1, outside [0, 1]"), std::string::npos)
-        << what;
-  }
+  expectThrowNaming([&] { p.readData("node_pin_weight", w); },
+                    "node_pin_weight[7] = 1 at step 1, outside [0, 1]",
+                    "a pin weight above 1 must be rejected");
   const std::string err = fake.errorText();
   EXPECT_NE(err.find("node_pin_weight[7] = 1 is not in [0, 1]"), std::string::npos) << err;
 }
@@ -234,101 +273,26 @@ TEST(ParticipantStep, ANonFiniteFractionIsRejectedWhenReadAsNonFinite) {
   auto p = makeEuler(ep);
   p.initialize();
   std::vector<double> alpha(kCells[0] * kCells[1] * kCells[2]);
-  try {
-    p.readData("cell_artificial_fraction", alpha);
-    FAIL() << "a NaN fraction must be rejected";
-  } catch (const celeris::CommError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find("non-finite cell_artificial_fraction[1] = nan (item 1, component 0)"),
-              std::string::npos) << w;
-  }
+  expectThrowNaming([&] { p.readData("cell_artificial_fraction", alpha); },
+                    "non-finite cell_artificial_fraction[1] = nan (item 1, component 0)",
+                    "a NaN fraction must be rejected");
 }
 
 TEST(ParticipantStep, AWrongSizeIsRejectedOnArrival) {
   const std::string ep = endpoint("size");
   FakeCoupler fake(ep, [](Message& m) { m.addF64("node_force", {kNodes - 1, 3}); });
   auto p = makeEuler(ep);
-  try {
-    p.initialize();
-    FAIL() << "a node_force of the wrong size must be rejected";
-  } catch (const celeris::CommError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find("array 'node_force' is float64 (23, 3), expected float64 (24, 3)"),
-              std::string::npos) << w;
-  }
+  expectThrowNaming([&] { p.initialize(); },
+                    "array 'node_force' is float64 (23, 3), expected float64 (24, 3)",
+                    "a node_force of the wrong size must be rejected");
 }
-
-/// The coupler's side of one STEP that asks for the reply arrays over kCellsLo..Hi and
-/// kNodesLo..Hi; WELCOME says `stress` (diagonal or full); the DATA that answers is kept, then
-/// STOP ends the run.
-class ReplyCoupler {
-public:
-  ReplyCoupler(const std::string& endpoint, const std::string& stress)
-      : link_(Link::Kind::Router, endpoint, "coupler", Link::Options{0.1, 50}),
-        thread_([this, stress] { run(stress); }) {}
-  ~ReplyCoupler() {
-    stop_ = true;
-    thread_.join();
-  }
-  /// The DATA received (waits a few seconds); null if none came.
-  const Message* data() {
-    for (int i = 0; i < 50 && !done_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    return got_ ? &data_ : nullptr;
-  }
-  std::string hello_stress;
-
-private:
-  void run(const std::string& stress) {
-    std::string peer;
-    const auto t0 = std::chrono::steady_clock::now();
-    while (!stop_ && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
-      auto ev = link_.receive(50);
-      if (ev.kind != Link::Event::Kind::Message) continue;
-      if (ev.message.type == Type::Hello) {
-        peer = ev.peer;
-        hello_stress = ev.message.keyValues()["stress"];
-        Message w(Type::Welcome);
-        w.text = celeris::wire::keyValueText({{"method", "mifem"}, {"bulk", "zmq"},
-                                              {"stress", stress}});
-        link_.send(peer, std::move(w));
-        link_.watch(peer);
-      } else if (ev.message.type == Type::Mesh) {
-        Message m(Type::Step);
-        m.step = 1, m.time = 0, m.dt = 1e-6, m.flags = celeris::wire::flag::kReplyArrays;
-        const std::array<long, 3> zero{0, 0, 0};
-        m.add("cells_lo", DType::I64, {3}, zero.data());
-        m.add("cells_hi", DType::I64, {3}, zero.data());
-        m.add("nodes_lo", DType::I64, {3}, zero.data());
-        m.add("nodes_hi", DType::I64, {3}, zero.data());
-        m.add("reply_cells_lo", DType::I64, {3}, kCellsLo.data());
-        m.add("reply_cells_hi", DType::I64, {3}, kCellsHi.data());
-        m.add("reply_nodes_lo", DType::I64, {3}, kNodesLo.data());
-        m.add("reply_nodes_hi", DType::I64, {3}, kNodesHi.data());
-        link_.send(peer, std::move(m));
-      } else if (ev.message.type == Type::Data) {
-        data_ = std::move(ev.message);
-        got_  = true;
-        link_.send(peer, Message(Type::Stop));
-        done_ = true;
-      } else if (ev.message.type == Type::Error) {
-        done_ = true;
-      }
-    }
-    done_ = true;
-  }
-
-  Link link_;
-  std::atomic<bool> stop_{false}, done_{false}, got_{false};
-  Message data_;
-  std::thread thread_;
-};
 
 /// cell item c of the reply box (global cell g): a value that tells cell and component apart
 double cellValue(long g, int comp) { return 100.0 * static_cast<double>(g) + comp; }
 
 TEST(ParticipantStep, ReplyDataIsSentAsFilledAndADiagonalStressGoesAsItsThreeComponents) {
   const std::string ep = endpoint("reply");
-  ReplyCoupler fake(ep, "diagonal");
+  FakeCoupler fake(ep, FakeCoupler::Reply{"diagonal"});
   auto p = makeEuler(ep);
   p.setDiagonalStress();
   p.initialize();
@@ -385,7 +349,7 @@ std::vector<double> blockStress(double shear) {
 TEST(ParticipantStep, AWrittenStressIsSentAsItsDiagonalAndItsShearMustBeZero) {
   for (double shear : {0.0, 1e-300}) {
     const std::string ep = endpoint(shear == 0 ? "diag0" : "diag1");
-    ReplyCoupler fake(ep, "diagonal");
+    FakeCoupler fake(ep, FakeCoupler::Reply{"diagonal"});
     auto p = makeEuler(ep);
     p.setDiagonalStress();
     const auto stress = blockStress(shear);
