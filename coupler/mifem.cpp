@@ -158,6 +158,25 @@ public:
       });
     }
     if (cells_) {
+      if (pin_) {
+        // the deposit lanes of the cells the force reads: those with a node the background does
+        // not pin (deposit() made the volumes alone; docs/coupling.md, "What pin leaves out")
+        const Timed timed(*this, 1);
+        const size_t nc = static_cast<size_t>(w.cells());
+        need_.resize(nc);
+        need_table_.resize(static_cast<size_t>((w.nc[0] + 1) * (w.nc[1] + 1) * (w.nc[2] + 1)));
+        needed_cells_ = pinNeededCells(w, bg.node_pin_weight.data(), need_.data(),
+                                       need_table_.data());
+        if (needed_cells_ > 0) {
+          const int ns = slabs_ ? workers_.size() : 1;
+          workers_.run([&](int t) {
+            if (t >= ns) return;
+            depositNeededSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
+                              rho_.data(), sig_.data(), slabs_ ? &slab_[t] : nullptr,
+                              need_.data(), need_table_.data());
+          });
+        }
+      }
       const Timed timed(*this, 3);
       // with pin, a node's share of the direct forcing is scaled by its weight: the nodes the
       // background pins get it, the fluid nodes of partly covered cells are not pulled towards
@@ -322,20 +341,31 @@ private:
   /// depositBody() on nt slabs of the window along its longest direction, cut so that each
   /// holds about as many sample centres (every slab visits every sample: the same sums; only
   /// those whose box reaches the slab past their box's first test).
+  /// Under pin only the volumes (depositVolumeSlab()): backgroundForce() deposits the rest into
+  /// the cells that need it once the weights are known, on the same slabs (slab_, slabs_).
   void depositCells(Background& bg, WindowView& w, KernelCounts& c) {
     const int nt = workers_.size();
     int axis = 0;
     for (int d = 1; d < 3; ++d) axis = w.nc[d] > w.nc[axis] ? d : axis;
+    auto part = [&](const DepositSlab* slab, KernelCounts& counts) {
+      if (pin_) {
+        depositVolumeSlab(bg.geom, w, n_, box_.data(), w_.data(), slab, counts, &reach_);
+      } else {
+        depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
+                         rho_.data(), sig_.data(), slab, counts, &reach_);
+      }
+    };
+    slabs_ = false;
     if (nt == 1 || w.nc[axis] < 2 * nt) {
-      depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
-                       rho_.data(), sig_.data(), nullptr, c, &reach_);
+      part(nullptr, c);
     } else {
       // sample centres per cell along the axis, then cuts at equal shares
       hist_.assign(w.nc[axis], 0);
       for (size_t q = 0; q < n_; ++q) {
         ++hist_[std::clamp<long>(box_[q].centre[axis] - w.lo[axis], 0, w.nc[axis] - 1)];
       }
-      DepositSlab slab[kMaxThreads];
+      DepositSlab* slab = slab_;
+      slabs_ = true;
       long cut = 0, acc = 0;
       for (int t = 0; t < nt; ++t) {
         slab[t].axis = axis;
@@ -350,10 +380,7 @@ private:
         slab[t].hi = w.lo[axis] + cut;
       }
       KernelCounts counts[kMaxThreads];
-      workers_.run([&](int t) {
-        depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
-                         rho_.data(), sig_.data(), &slab[t], counts[t], &reach_);
-      });
+      workers_.run([&](int t) { part(&slab[t], counts[t]); });
       // the first offending sample is the least of the slabs' (each counts its own)
       for (int t = 0; t < nt; ++t) {
         const long first = c.first_bad;
@@ -394,7 +421,9 @@ private:
                                bottom_.data() + 16 * layer * t, inertia_weight,
                                background_stress_);
     });
-    for (int t = 1; t < nt; ++t) couplingForceCellsBottom(w, k_lo[t], bottom_.data() + 16 * layer * t);
+    for (int t = 1; t < nt; ++t) {
+      couplingForceCellsBottom(w, k_lo[t], bottom_.data() + 16 * layer * t, inertia_weight);
+    }
   }
 
   /// Add a part's counts to the whole's, as one serial pass would have counted them.
@@ -423,6 +452,11 @@ private:
   std::vector<double> memo_stress_[kMaxThreads];
   std::vector<uint8_t> memo_state_[kMaxThreads];
   std::vector<long> hist_;
+  DepositSlab slab_[kMaxThreads];  ///< depositCells()'s slabs (when slabs_), for the needed cells
+  bool slabs_ = false;
+  std::vector<uint8_t> need_;  ///< under pin: the cells whose deposit the force reads
+  std::vector<int32_t> need_table_;
+  long needed_cells_ = 0;
   long memo_data_ = -1;  ///< bg.data_version the memos of substituted stresses were made with
   size_t n_ = 0;
   long sampled_ = -1, deposited_window_ = -1, deposited_sample_ = -1;

@@ -529,19 +529,25 @@ namespace {
 /// With `touched` (window-local [lo, hi) of every cell the samples can reach: tlo, thi), only
 /// those cells' deposits are zeroed and read: every other cell's artificial volume is 0, and no
 /// kernel reads the deposit of a cell without artificial volume (couplingForceCells()).
-template <typename BoxOf>
+/// With kVolume, the artificial volumes alone (added straight into w.art_volume, the same adds
+/// in the same order as the deposit's volume lane: the same bits), the deposit left as it was.
+template <bool kVolume = false, typename BoxOf>
 inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const double* __restrict sw,
                         const double* __restrict sv, const double* __restrict sa,
                         const double* __restrict srho, const double* __restrict ssig,
                         const DepositSlab* slab, KernelCounts& counts, BoxOf&& box_of,
                         const long* tlo = nullptr, const long* thi = nullptr) {
   forSlabCells(w, slab, [&](long c) { w.real_state[c] = 0; });
-  forSlabCells(
-      w, slab,
-      [&](long c) {
-        for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
-      },
-      tlo, thi);
+  if constexpr (kVolume) {
+    forSlabCells(w, slab, [&](long c) { w.art_volume[c] = 0; }, tlo, thi);
+  } else {
+    forSlabCells(
+        w, slab,
+        [&](long c) {
+          for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
+        },
+        tlo, thi);
+  }
   // the slab counts the samples whose centre cell, clamped to the window, it holds (the first
   // slab those outside the grid)
   const bool first_slab = !slab || slab->lo <= w.lo[slab->axis];
@@ -564,6 +570,16 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
       counted = ci >= own_lo && ci < own_hi;
       // a sample not counted here and with no cell in the slab has nothing to do here
       if (!counted && (box.first[ax] >= own_hi || box.first[ax] + box.count[ax] <= own_lo)) continue;
+    }
+    if constexpr (kVolume) {
+      const double wq = sw[q];
+      double* __restrict av = w.art_volume;
+      auto add = [&](long c, double f) __attribute__((always_inline)) { av[c] = av[c] + f * wq; };
+      if (!depositSample(wc, box, slab, add) && counted) {
+        ++counts.outside_window;
+        if (counts.first_bad < 0) counts.first_bad = static_cast<long>(q);
+      }
+      continue;
     }
     // the sample's contributions in the lanes of DepositLane, formed once: mass, momentum,
     // inertial force (rho a), stress integral and volume; each overlapped cell gets f times them
@@ -597,7 +613,7 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
     for (long i = i0; i < a; ++i) w.art_volume[row + i] = 0, w.fraction[row + i] = 0;
     for (long i = a; i < b; ++i) {
       const long c    = row + i;
-      w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
+      if constexpr (!kVolume) w.art_volume[c] = w.deposit[kDepLanes * c + kDepVolume];
       const double f  = w.art_volume[c] / cell_volume;
       w.fraction[c]   = f > 1 ? 1 : f;
     }
@@ -643,24 +659,134 @@ void depositBodySlab(const GridGeom& g, WindowView& w, size_t ns, const double* 
               });
 }
 
-void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
-                      const double* sw, const double* sv, const double* sa, const double* srho,
-                      const double* ssig, const DepositSlab* slab, KernelCounts& counts,
-                      const SampleReach* reach) noexcept {
-  // the window-local box of the cells the samples' boxes reach (a superset of those they add to)
+namespace {
+/// The window-local box [lo, hi) of the cells the samples' boxes reach (`reach` of all ns
+/// boxes; null: found here), a superset of those they add to.
+void reachBox(const WindowView& w, size_t ns, const SampleBox* box, const SampleReach* reach,
+              long* lo, long* hi) {
   SampleReach found;
   if (!reach) {
     for (size_t q = 0; q < ns; ++q) found.add(box[q]);
     reach = &found;
   }
-  long lo[3], hi[3];
   for (int d = 0; d < 3; ++d) {
     lo[d] = std::clamp(static_cast<long>(reach->first[d]) - w.lo[d], 0L, w.nc[d]);
     hi[d] = std::clamp(static_cast<long>(reach->end[d]) - w.lo[d], lo[d], w.nc[d]);
   }
+}
+}  // namespace
+
+void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+                      const double* sw, const double* sv, const double* sa, const double* srho,
+                      const double* ssig, const DepositSlab* slab, KernelCounts& counts,
+                      const SampleReach* reach) noexcept {
+  long lo[3], hi[3];
+  reachBox(w, ns, box, reach, lo, hi);
   depositSlab(
       g, w, ns, sw, sv, sa, srho, ssig, slab, counts,
       [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; }, lo, hi);
+}
+
+void depositVolumeSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+                       const double* sw, const DepositSlab* slab, KernelCounts& counts,
+                       const SampleReach* reach) noexcept {
+  long lo[3], hi[3];
+  reachBox(w, ns, box, reach, lo, hi);
+  depositSlab<true>(
+      g, w, ns, sw, nullptr, nullptr, nullptr, nullptr, slab, counts,
+      [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; }, lo, hi);
+}
+
+namespace {
+/// Whether the 8 nodes nd of a cell all have interface weight exactly 1 (pinned: the background
+/// imposes their velocity, so the cell's coupling force and mass change are used by none).
+[[gnu::always_inline]] inline bool allPinned(const double* __restrict weight, const long* nd) {
+  bool all = true;
+  for (int a = 0; a < 8; ++a) all &= weight[nd[a]] == 1.0;
+  return all;
+}
+}  // namespace
+
+long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need,
+                    int32_t* table) noexcept {
+  const long nx = w.nc[0], ny = w.nc[1], nz = w.nc[2];
+  const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
+  const long m0 = nx + 1, m01 = m0 * (ny + 1);
+  std::fill(table, table + m01, 0);  // the zero first plane
+  long count = 0;
+  for (long k = 0; k < nz; ++k) {
+    int32_t* Tk = table + m01 * (k + 1);
+    std::fill(Tk, Tk + m0, 0);  // the zero first row
+    for (long j = 0; j < ny; ++j) {
+      int32_t* T = Tk + m0 * (j + 1);
+      T[0] = 0;
+      const long crow = nx * (j + ny * k), nrow = sy * j + sz * k;
+      int32_t row = 0;
+      for (long i = 0; i < nx; ++i) {
+        const long c = crow + i, n0 = nrow + i;
+        const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
+                            n0 + sz + sy, n0 + sz + sy + 1};
+        const bool on = w.art_volume[c] != 0 && !allPinned(weight, nd);
+        need[c] = on;
+        row += on;
+        T[i + 1] = row + T[i + 1 - m0] + T[i + 1 - m01] - T[i + 1 - m0 - m01];
+      }
+      count += row;
+    }
+  }
+  return count;
+}
+
+void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+                       const double* sw, const double* sv, const double* sa, const double* srho,
+                       const double* ssig, const DepositSlab* slab, const uint8_t* need,
+                       const int32_t* table) noexcept {
+  (void)g;
+  forSlabCells(w, slab, [&](long c) {
+    if (!need[c]) return;
+    for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
+  });
+  double* __restrict dep = w.deposit;
+  const WindowCells wc(w);
+  const long m0 = w.nc[0] + 1, m01 = m0 * (w.nc[1] + 1);
+  long slo[3] = {0, 0, 0}, shi[3] = {w.nc[0], w.nc[1], w.nc[2]};  // the slab, window-local
+  if (slab) {
+    slo[slab->axis] = std::clamp(slab->lo - w.lo[slab->axis], 0L, w.nc[slab->axis]);
+    shi[slab->axis] = std::clamp(slab->hi - w.lo[slab->axis], slo[slab->axis], w.nc[slab->axis]);
+  }
+  for (size_t q = 0; q < ns; ++q) {
+    const SampleBox& b = box[q];
+    if (b.outside_grid) continue;
+    // the needed cells in the box (clipped to the window and the slab): none, nothing to add
+    long a[3], e[3];
+    bool empty = false;
+    for (int d = 0; d < 3; ++d) {
+      a[d] = std::max(static_cast<long>(b.first[d]) - w.lo[d], slo[d]);
+      e[d] = std::min(static_cast<long>(b.first[d]) + b.count[d] - w.lo[d], shi[d]);
+      empty = empty || e[d] <= a[d];
+    }
+    if (empty) continue;
+    const long s = table[e[0] + m0 * e[1] + m01 * e[2]] - table[a[0] + m0 * e[1] + m01 * e[2]] -
+                   table[e[0] + m0 * a[1] + m01 * e[2]] - table[e[0] + m0 * e[1] + m01 * a[2]] +
+                   table[a[0] + m0 * a[1] + m01 * e[2]] + table[a[0] + m0 * e[1] + m01 * a[2]] +
+                   table[e[0] + m0 * a[1] + m01 * a[2]] - table[a[0] + m0 * a[1] + m01 * a[2]];
+    if (s == 0) continue;
+    // depositSlab()'s lanes and adds, into the needed cells only
+    const double wq = sw[q], mq = sw[q] * srho[q];
+    const double* v = sv + 3 * q;
+    const double* ac = sa + 3 * q;
+    const double* sg = ssig + 6 * q;
+    const V4 lanes[4] = {{mq, mq * v[0], mq * v[1], mq * v[2]},
+                         {mq * ac[0], mq * ac[1], mq * ac[2], wq * sg[0]},
+                         {wq * sg[1], wq * sg[2], wq * sg[3], wq * sg[4]},
+                         {wq * sg[5], wq, 0.0, 0.0}};
+    auto add = [&](long c, double f) __attribute__((always_inline)) {
+      if (!need[c]) return;
+      double* d = dep + kDepLanes * c;
+      for (int i = 0; i < 4; ++i) store4(d + 4 * i, load4(d + 4 * i) + f * lanes[i]);
+    };
+    depositSample(wc, b, slab, add);
+  }
 }
 
 namespace {
@@ -715,6 +841,10 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
       const long n0 = nrow + i;
       const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
                           n0 + sz + sy, n0 + sz + sy + 1};
+      // every node pinned: nothing of this cell is used (nor is its deposit made, under pin)
+      if constexpr (Weighted) {
+        if (allPinned(inertia_weight, nd)) continue;
+      }
       // the background velocity at the centre: the 8 nodes' sum (from +0, in node order) times
       // 1/8, which is the sum of the 8 terms v/8 to the bit (a power-of-two scaling is exact)
       V4 sum = {0, 0, 0, 0};
@@ -738,25 +868,31 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
       const V4 coly = {gy * ds[3], gy * ds[1], gy * ds[4], 0.0};  // xy yy yz
       const V4 colz = {gz * ds[5], gz * ds[4], gz * ds[2], 0.0};  // zx yz zz
       V4 f4[8];
+      double dma[8];  // per node (Weighted: 0 at a pinned node)
       if constexpr (Weighted) {
+        // a pinned node (weight 1) gets +0: its velocity is imposed whatever its force and mass
         for (int a = 0; a < 8; ++a) {
-          const V4 ia = in4 * inertia_weight[nd[a]];
-          f4[a] = ia + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
-                  (((a >> 2) & 1) ? colz : -colz);
+          const double wa = inertia_weight[nd[a]];
+          const V4 ia = in4 * wa;
+          const V4 fa = ia + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
+                        (((a >> 2) & 1) ? colz : -colz);
+          f4[a]  = wa == 1.0 ? V4{0, 0, 0, 0} : fa;
+          dma[a] = wa == 1.0 ? 0.0 : dm;
         }
       } else {
+        for (int a = 0; a < 8; ++a) dma[a] = dm;
         const V4 x0 = in4 + -colx, x1 = in4 + colx;
         const V4 y0 = x0 + -coly, y1 = x1 + -coly, y2 = x0 + coly, y3 = x1 + coly;
         f4[0] = y0 + -colz, f4[1] = y1 + -colz, f4[2] = y2 + -colz, f4[3] = y3 + -colz;
         f4[4] = y0 + colz, f4[5] = y1 + colz, f4[6] = y2 + colz, f4[7] = y3 + colz;
       }
       // the nodes in pairs along x (a, a + 1: 6 doubles of force, 2 of mass change in a row)
-      const V2 dm2 = {dm, dm};
       for (int a = 0; a < 8; a += 2) {
+        const V2 dm2 = {dma[a], dma[a + 1]};
         if (Buffered && a < 4) {
           for (int b = a; b < a + 2; ++b) {
             V4 out = f4[b];
-            out[3] = dm;
+            out[3] = dma[b];
             store4(bottom + 4 * (4 * (i + w.nc[0] * j) + b), out);
           }
           continue;
@@ -804,12 +940,18 @@ void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, doubl
   }
 }
 
-void couplingForceCellsBottom(WindowView& w, long k, const double* bottom) noexcept {
+void couplingForceCellsBottom(WindowView& w, long k, const double* bottom,
+                              const double* inertia_weight) noexcept {
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
   for (long j = 0; j < w.nc[1]; ++j) {
     for (long i = 0; i < w.nc[0]; ++i) {
       if (w.art_volume[i + w.nc[0] * (j + w.nc[1] * k)] == 0) continue;
       const long n0 = i + sy * j + sz * k;
+      if (inertia_weight) {  // a cell forceCellsLayer() skipped: nothing kept for it
+        const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
+                            n0 + sz + sy, n0 + sz + sy + 1};
+        if (allPinned(inertia_weight, nd)) continue;
+      }
       const long nd[4] = {n0, n0 + 1, n0 + sy, n0 + sy + 1};
       for (int a = 0; a < 4; ++a) {
         const double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);

@@ -175,6 +175,31 @@ void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleB
                       const double* ssig, const DepositSlab* slab, KernelCounts& counts,
                       const SampleReach* reach = nullptr) noexcept;
 
+/// The indicator of depositBoxesSlab() alone: the same artificial volumes and fractions to the
+/// bit (the same adds in the same order), the same counts, the deposit lanes left as they were.
+/// Under pin (interface_velocity: pin) the deposit then follows for the cells that need it
+/// (pinNeededCells(), depositNeededSlab()).
+void depositVolumeSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+                       const double* sw, const DepositSlab* slab, KernelCounts& counts,
+                       const SampleReach* reach = nullptr) noexcept;
+
+/// Under pin, the window cells whose deposit the cell force reads: artificial volume and a node
+/// of weight < 1 (a cell whose 8 nodes all have weight 1 gives them nothing: the background
+/// imposes their velocity; couplingForceCells() skips it). need (cells) 1 or 0; `table` (nc[0] +
+/// 1) (nc[1] + 1) (nc[2] + 1) entries) their summed-volume table, for depositNeededSlab().
+/// Returns how many cells need their deposit.
+long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need,
+                    int32_t* table) noexcept;
+
+/// depositBoxesSlab()'s deposit lanes (not the volumes: depositVolumeSlab() made them) for the
+/// cells with need[c] in the slab only, from the samples whose box holds one (by `table`): the
+/// same bits in those cells as depositBoxesSlab(); the other cells' lanes are left as they were.
+/// Counts nothing (depositVolumeSlab() did).
+void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+                       const double* sw, const double* sv, const double* sa, const double* srho,
+                       const double* ssig, const DepositSlab* slab, const uint8_t* need,
+                       const int32_t* table) noexcept;
+
 /// The coupling force and mass change with the background's own one-point quadrature per cell
 /// applied to the body's deposit (depositBody()): for each cell c with artificial volume V^A_c,
 ///   F_i  += N_i(x_c) [ (P_c - v^E(x_c) M_c) / dt - Q_c ] + grad N_i(x_c) . (V^A_c sigma_c - S_c)
@@ -186,7 +211,9 @@ void depositBoxesSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleB
 /// `inertia_weight` (per window node, may be null = 1) scales each node's share of the inertial
 /// term (coupling.interface_velocity: pin passes the interface weights: a node the background
 /// pins gets the direct forcing, a fluid node outside the body is not pulled towards the body's
-/// velocity by a fixed fraction per step; the stress and mass terms are unchanged).
+/// velocity by a fixed fraction per step; the stress and mass terms are unchanged). With it, a
+/// node of weight exactly 1 gets +0 force and mass change and a cell whose 8 nodes all have
+/// weight 1 is skipped (its deposit not read): the background imposes those nodes' velocity.
 /// With `background_stress` false the V^A_c sigma_c term is left out in the interior of the
 /// artificial domain, where the background leaves its own stress out of its forces
 /// (coupling.artificial_stress: exclude).
@@ -205,8 +232,9 @@ void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, doubl
                               const double* inertia_weight = nullptr,
                               bool background_stress = true) noexcept;
 /// Add the contributions kept in `bottom` by couplingForceCellsLayers(k_begin = k) to node
-/// layer k, in the order of the cells.
-void couplingForceCellsBottom(WindowView& w, long k, const double* bottom) noexcept;
+/// layer k, in the order of the cells (with the same `inertia_weight`: it skips the same cells).
+void couplingForceCellsBottom(WindowView& w, long k, const double* bottom,
+                              const double* inertia_weight = nullptr) noexcept;
 
 /// Stress of cell `c` (local window index) for interpolation: its own when the cell is mostly
 /// real (fraction <= 0.5), else that of the nearest mostly-real cells (by centre distance,

@@ -15,8 +15,8 @@
 //  (a') Before a step, optionally: an interface velocity, a weight w in [0, 1] and a target
 //      velocity per node (Solver::setInterfaceVelocity). Right after the Lagrange step's
 //      velocity update (before the boundary conditions and the corrector) each node takes
-//          v <- v + w (v_target - v),
-//      for that step only. (docs/coupling.md "Interface velocity": coupling.interface_velocity:
+//          v <- v + w (v_target - v)   (v <- v_target exactly where w = 1),
+//      for that step only: a node of weight 1 takes the target whatever F and dM say. (docs/coupling.md "Interface velocity": coupling.interface_velocity:
 //      pin, strong velocity continuity at the body's surface.) The momentum it adds is booked
 //      with the hook's force in the ledger (external impulse and work).
 //

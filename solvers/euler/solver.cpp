@@ -856,6 +856,13 @@ void Solver::lagrangeStep(double dt) {
           const long n  = L_.idx(i, j, kk);
           const double w = f_.pin_w[n];
           if (w == 0) continue;
+          // w = 1: the target itself, to the bit (v + (v_target - v) can differ from it in the
+          // last bit), so a pinned node's velocity does not depend on its force and mass
+          // increment (the coupler sends 0 for them there)
+          if (w == 1) {
+            for (int d = 0; d < 3; ++d) v[d][n] = f_.pin_v[d][n];
+            continue;
+          }
           for (int d = 0; d < 3; ++d) v[d][n] += w * (f_.pin_v[d][n] - v[d][n]);
         }
       }

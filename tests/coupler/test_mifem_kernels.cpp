@@ -1379,17 +1379,25 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
         // without and with per-node inertia weights in [0, 1] (interface_velocity: pin)
         std::vector<double> weight(w1.w.nodes());
         for (auto& x : weight) x = 0.5 + 0.5 * u(rng);
-        for (const double* iw : {static_cast<const double*>(nullptr), static_cast<const double*>(weight.data())}) {
+        // and with a block of pinned nodes (weight 1: the cells all of whose nodes are pinned
+        // are skipped, by the parts and by couplingForceCellsBottom() alike)
+        std::vector<double> pinned = weight;
+        for (long k = 1; k < w1.w.nn[2]; ++k)
+          for (long j = 2; j < 9; ++j)
+            for (long i = 2; i < 8; ++i) pinned[i + w1.w.nn[0] * (j + w1.w.nn[1] * k)] = 1.0;
+        for (const double* iw : {static_cast<const double*>(nullptr), static_cast<const double*>(weight.data()),
+                                 static_cast<const double*>(pinned.data())}) {
           couplingForceCells(g, w1.w, 1e-6, 3e-7, iw);
           const long nz = w3.w.nc[2];
           const long k_cut[4] = {0, 2, nz / 2, nz};
-          std::vector<double> bottom(3 * 16 * w3.w.nc[0] * w3.w.nc[1]);
+          // (garbage where no cell of a cut keeps anything: a skipped cell must not be read)
+          std::vector<double> bottom(3 * 16 * w3.w.nc[0] * w3.w.nc[1], 7.0);
           pool.run([&](int t) {
             couplingForceCellsLayers(g, w3.w, 1e-6, 3e-7, k_cut[t], k_cut[t + 1],
                                      bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t, iw);
           });
           for (int t = 1; t < 3; ++t)
-            couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t);
+            couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t, iw);
           EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm))
               << (iw ? "weighted" : "unweighted");
           double fmax = 0;
@@ -1508,6 +1516,94 @@ double maxAbsDiff(const std::vector<double>& a, const std::vector<double>& b, lo
   return d;
 }
 }  // namespace
+
+TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
+  // a warped body: the deposit in two parts under pin (the volumes, then the lanes of the cells
+  // with a node of weight < 1) against the whole deposit; the force with the body's own pin
+  // weights against the force with every weight 1 moved to the double below it (no node pinned,
+  // no cell skipped) from the whole deposit: the same bits at every node the background does
+  // not pin, +0 at the pinned ones
+  const GridGeom g = grid();
+  const double lo[3] = {-0.57, -0.43, -0.36}, hi[3] = {0.38, 0.31, 0.27};
+  const BoxMesh m(lo, hi, 8, 7, 6, 0.2, 5);
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems()), rho(m.elems());
+  for (auto& x : v) x = 10 * u(rng);
+  for (auto& x : a) x = 1e4 * u(rng);
+  for (auto& x : es) x = 1e8 * u(rng);
+  for (auto& x : rho) x = 2700 + 300 * u(rng);
+  KernelCounts c;
+  Samples s = sample(m, v, a, es, rho, 2, c);
+  std::vector<SampleBox> boxes(s.n);
+  sampleBoxes(g, 0, s.n, s.x.data(), s.ext.data(), boxes.data());
+  const long wlo[3] = {1, 0, 1}, whi[3] = {19, 16, 11};
+  SubWin full(wlo, whi), part(wlo, whi);
+  for (auto& x : full.stress) x = 1e8 * u(rng);
+  for (auto& x : full.density) x = 1000 + 100 * u(rng);
+  for (auto& x : full.vel) x = 10 * u(rng);
+  part.stress = full.stress, part.density = full.density, part.vel = full.vel;
+  KernelCounts cf, cp;
+  depositBoxesSlab(g, full.w, s.n, boxes.data(), s.w.data(), s.v.data(), s.a.data(),
+                   s.rho.data(), s.sig.data(), nullptr, cf);
+  depositVolumeSlab(g, part.w, s.n, boxes.data(), s.w.data(), nullptr, cp);
+  EXPECT_TRUE(sameBits(full.av, part.av) && sameBits(full.frac, part.frac));
+  EXPECT_EQ(cf.outside_window, cp.outside_window);
+  EXPECT_EQ(cf.outside_grid, cp.outside_grid);
+  // the body's pin weights on the window
+  const size_t nn = static_cast<size_t>(part.w.nodes()), nc = static_cast<size_t>(part.w.cells());
+  std::vector<double> weight(nn), target(3 * nn), scratch(nn);
+  interfaceVelocity(g, part.w, m.elems(), m.hex.data(), nullptr, m.x.data(), v.data(), a.data(),
+                    0.0, weight.data(), target.data(), scratch.data());
+  size_t pinned = 0, ramp = 0;
+  for (double x : weight) pinned += x == 1.0, ramp += x > 0 && x < 1;
+  ASSERT_GT(pinned, 20u);
+  ASSERT_GT(ramp, 20u);
+  std::vector<uint8_t> need(nc, 7);
+  std::vector<int32_t> table((part.w.nc[0] + 1) * (part.w.nc[1] + 1) * (part.w.nc[2] + 1), -5);
+  const long needed = pinNeededCells(part.w, weight.data(), need.data(), table.data());
+  long covered = 0, counted = 0;
+  for (size_t cc = 0; cc < nc; ++cc) covered += part.av[cc] != 0, counted += need[cc] == 1;
+  EXPECT_EQ(needed, counted);
+  EXPECT_GT(needed, 0);
+  EXPECT_LT(needed, covered) << "some covered cells should have all their nodes pinned";
+  // the needed cells' lanes, in three slabs along x concurrently: those of the whole deposit
+  Workers pool(3);
+  DepositSlab slab[3];
+  const long cuts[4] = {wlo[0], wlo[0] + 5, wlo[0] + 6, whi[0]};
+  pool.run([&](int t) {
+    slab[t].axis = 0, slab[t].lo = cuts[t], slab[t].hi = cuts[t + 1];
+    depositNeededSlab(g, part.w, s.n, boxes.data(), s.w.data(), s.v.data(), s.a.data(),
+                      s.rho.data(), s.sig.data(), &slab[t], need.data(), table.data());
+  });
+  long same = 0;
+  for (size_t cc = 0; cc < nc; ++cc) {
+    if (!need[cc]) continue;
+    same += std::memcmp(&full.deposit[kDepLanes * cc], &part.deposit[kDepLanes * cc],
+                        kDepLanes * sizeof(double)) == 0;
+  }
+  EXPECT_EQ(same, needed);
+  // the force
+  std::vector<double> unpinned = weight;
+  for (auto& x : unpinned) x = x == 1.0 ? std::nextafter(1.0, 0.0) : x;
+  couplingForceCells(g, full.w, 1e-6, 3e-7, unpinned.data());
+  couplingForceCells(g, part.w, 1e-6, 3e-7, weight.data());
+  size_t equal = 0, zero = 0, loaded = 0;
+  for (size_t n = 0; n < nn; ++n) {
+    const double* fp = &part.force[3 * n];
+    if (weight[n] == 1.0) {
+      const double z[4] = {0, 0, 0, 0};
+      zero += std::memcmp(fp, z, 3 * sizeof(double)) == 0 && std::memcmp(&part.dm[n], z, sizeof(double)) == 0;
+      continue;
+    }
+    equal += std::memcmp(fp, &full.force[3 * n], 3 * sizeof(double)) == 0 &&
+             std::memcmp(&part.dm[n], &full.dm[n], sizeof(double)) == 0;
+    loaded += fp[0] != 0 || fp[1] != 0 || fp[2] != 0;
+  }
+  EXPECT_EQ(zero, pinned);
+  EXPECT_EQ(equal, nn - pinned);
+  EXPECT_GT(loaded, 20u);
+}
 
 TEST(MifemKernels, PinHintsFollowAMovingDeformingBodyAsTheSearchDoes) {
   // A body translated, rotated and stretched (an affine motion, so each node's element and
