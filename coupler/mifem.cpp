@@ -164,16 +164,23 @@ public:
         const Timed timed(*this, 1);
         const size_t nc = static_cast<size_t>(w.cells());
         need_.resize(nc);
-        need_table_.resize(static_cast<size_t>((w.nc[0] + 1) * (w.nc[1] + 1) * (w.nc[2] + 1)));
-        needed_cells_ = pinNeededCells(w, bg.node_pin_weight.data(), need_.data(),
-                                       need_table_.data());
+        const int nt = workers_.size();
+        long needed[kMaxThreads] = {};
+        workers_.run([&](int t) {
+          size_t k0, k1;
+          splitRange(static_cast<size_t>(w.nc[2]), t, nt, k0, k1);
+          needed[t] = pinNeededCells(w, bg.node_pin_weight.data(), need_.data(),
+                                     static_cast<long>(k0), static_cast<long>(k1));
+        });
+        needed_cells_ = 0;
+        for (int t = 0; t < nt; ++t) needed_cells_ += needed[t];
         if (needed_cells_ > 0) {
-          const int ns = slabs_ ? workers_.size() : 1;
+          const int ns = slabs_ ? nt : 1;
           workers_.run([&](int t) {
             if (t >= ns) return;
             depositNeededSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
                               rho_.data(), sig_.data(), slabs_ ? &slab_[t] : nullptr,
-                              need_.data(), need_table_.data());
+                              need_.data());
           });
         }
       }
@@ -181,7 +188,8 @@ public:
       // with pin, a node's share of the direct forcing is scaled by its weight: the nodes the
       // background pins get it, the fluid nodes of partly covered cells are not pulled towards
       // the body by a fixed fraction per step (docs/coupling.md, "Interface velocity")
-      forceCells(bg, w, dt, v_shift, pin_ ? bg.node_pin_weight.data() : nullptr);
+      forceCells(bg, w, dt, v_shift, pin_ ? bg.node_pin_weight.data() : nullptr,
+                 pin_ ? need_.data() : nullptr);
       return;
     }
     const double* v = v_.data();
@@ -393,17 +401,21 @@ private:
   /// couplingForceCells() on nt ranges of the window's z layers holding about as many covered
   /// cells each; the contributions across each cut are added afterwards in the serial order.
   void forceCells(Background& bg, WindowView& w, double dt, double v_shift,
-                  const double* inertia_weight) {
+                  const double* inertia_weight, const uint8_t* need) {
     const int nt = std::min<int>(workers_.size(), static_cast<int>(w.nc[2]));
     if (nt <= 1) {
-      couplingForceCells(bg.geom, w, dt, v_shift, inertia_weight, background_stress_);
+      couplingForceCells(bg.geom, w, dt, v_shift, inertia_weight, background_stress_, need);
       return;
     }
     const long layer = w.nc[0] * w.nc[1];
     hist_.assign(w.nc[2], 0);
     long covered = 0;
     for (long k = 0; k < w.nc[2]; ++k) {
-      for (long c = k * layer; c < (k + 1) * layer; ++c) hist_[k] += bg.art_volume[c] != 0;
+      if (need) {  // the cells the force runs: under pin, those pinNeededCells() kept
+        for (long c = k * layer; c < (k + 1) * layer; ++c) hist_[k] += need[c];
+      } else {
+        for (long c = k * layer; c < (k + 1) * layer; ++c) hist_[k] += bg.art_volume[c] != 0;
+      }
       covered += hist_[k];
     }
     long k_lo[kMaxThreads + 1];
@@ -419,10 +431,11 @@ private:
     workers_.run([&](int t) {
       couplingForceCellsLayers(bg.geom, w, dt, v_shift, k_lo[t], k_lo[t + 1],
                                bottom_.data() + 16 * layer * t, inertia_weight,
-                               background_stress_);
+                               background_stress_, need);
     });
     for (int t = 1; t < nt; ++t) {
-      couplingForceCellsBottom(w, k_lo[t], bottom_.data() + 16 * layer * t, inertia_weight);
+      couplingForceCellsBottom(w, k_lo[t], bottom_.data() + 16 * layer * t, inertia_weight,
+                               need);
     }
   }
 
@@ -455,7 +468,6 @@ private:
   DepositSlab slab_[kMaxThreads];  ///< depositCells()'s slabs (when slabs_), for the needed cells
   bool slabs_ = false;
   std::vector<uint8_t> need_;  ///< under pin: the cells whose deposit the force reads
-  std::vector<int32_t> need_table_;
   long needed_cells_ = 0;
   long memo_data_ = -1;  ///< bg.data_version the memos of substituted stresses were made with
   size_t n_ = 0;

@@ -707,29 +707,29 @@ namespace {
 }
 }  // namespace
 
-long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need,
-                    int32_t* table) noexcept {
-  const long nx = w.nc[0], ny = w.nc[1], nz = w.nc[2];
+long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, long k_begin,
+                    long k_end) noexcept {
+  const long nx = w.nc[0], ny = w.nc[1];
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
-  const long m0 = nx + 1, m01 = m0 * (ny + 1);
-  std::fill(table, table + m01, 0);  // the zero first plane
   long count = 0;
-  for (long k = 0; k < nz; ++k) {
-    int32_t* Tk = table + m01 * (k + 1);
-    std::fill(Tk, Tk + m0, 0);  // the zero first row
+  for (long k = std::max(0L, k_begin); k < std::min(k_end, w.nc[2]); ++k) {
     for (long j = 0; j < ny; ++j) {
-      int32_t* T = Tk + m0 * (j + 1);
-      T[0] = 0;
       const long crow = nx * (j + ny * k), nrow = sy * j + sz * k;
-      int32_t row = 0;
+      // allPinned() of each cell of the row from its 4 node rows, branch-free (vector lanes)
+      const double* __restrict r0 = weight + nrow;
+      const double* __restrict r1 = r0 + sy;
+      const double* __restrict r2 = r0 + sz;
+      const double* __restrict r3 = r2 + sy;
+      const double* __restrict av = w.art_volume + crow;
+      uint8_t* __restrict nc = need + crow;
+      long row = 0;
       for (long i = 0; i < nx; ++i) {
-        const long c = crow + i, n0 = nrow + i;
-        const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
-                            n0 + sz + sy, n0 + sz + sy + 1};
-        const bool on = w.art_volume[c] != 0 && !allPinned(weight, nd);
-        need[c] = on;
+        const bool pinned = (r0[i] == 1.0) & (r0[i + 1] == 1.0) & (r1[i] == 1.0) &
+                            (r1[i + 1] == 1.0) & (r2[i] == 1.0) & (r2[i + 1] == 1.0) &
+                            (r3[i] == 1.0) & (r3[i + 1] == 1.0);
+        const bool on = (av[i] != 0) & !pinned;
+        nc[i] = on;
         row += on;
-        T[i + 1] = row + T[i + 1 - m0] + T[i + 1 - m01] - T[i + 1 - m0 - m01];
       }
       count += row;
     }
@@ -739,8 +739,8 @@ long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need,
 
 void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                        const double* sw, const double* sv, const double* sa, const double* srho,
-                       const double* ssig, const DepositSlab* slab, const uint8_t* need,
-                       const int32_t* table) noexcept {
+                       const double* ssig, const DepositSlab* slab,
+                       const uint8_t* need) noexcept {
   (void)g;
   forSlabCells(w, slab, [&](long c) {
     if (!need[c]) return;
@@ -748,7 +748,6 @@ void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
   });
   double* __restrict dep = w.deposit;
   const WindowCells wc(w);
-  const long m0 = w.nc[0] + 1, m01 = m0 * (w.nc[1] + 1);
   long slo[3] = {0, 0, 0}, shi[3] = {w.nc[0], w.nc[1], w.nc[2]};  // the slab, window-local
   if (slab) {
     slo[slab->axis] = std::clamp(slab->lo - w.lo[slab->axis], 0L, w.nc[slab->axis]);
@@ -766,11 +765,13 @@ void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
       empty = empty || e[d] <= a[d];
     }
     if (empty) continue;
-    const long s = table[e[0] + m0 * e[1] + m01 * e[2]] - table[a[0] + m0 * e[1] + m01 * e[2]] -
-                   table[e[0] + m0 * a[1] + m01 * e[2]] - table[e[0] + m0 * e[1] + m01 * a[2]] +
-                   table[a[0] + m0 * a[1] + m01 * e[2]] + table[a[0] + m0 * e[1] + m01 * a[2]] +
-                   table[e[0] + m0 * a[1] + m01 * a[2]] - table[a[0] + m0 * a[1] + m01 * a[2]];
-    if (s == 0) continue;
+    uint8_t any = 0;  // a needed cell in the box (its rows along x, OR-ed)
+    for (long k = a[2]; k < e[2]; ++k)
+      for (long j = a[1]; j < e[1]; ++j) {
+        const uint8_t* r = need + w.nc[0] * (j + w.nc[1] * k);
+        for (long i = a[0]; i < e[0]; ++i) any |= r[i];
+      }
+    if (!any) continue;
     // depositSlab()'s lanes and adds, into the needed cells only
     const double wq = sw[q], mq = sw[q] * srho[q];
     const double* v = sv + 3 * q;
@@ -808,9 +809,10 @@ inline double excludedFraction(const WindowView& w, long i, long j, long k) {
 }  // namespace
 
 void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift,
-                        const double* inertia_weight, bool background_stress) noexcept {
+                        const double* inertia_weight, bool background_stress,
+                        const uint8_t* need) noexcept {
   couplingForceCellsLayers(g, w, dt, v_shift, 0, w.nc[2], nullptr, inertia_weight,
-                           background_stress);
+                           background_stress, need);
 }
 
 namespace {
@@ -820,7 +822,8 @@ namespace {
 template <bool Buffered, bool Weighted>
 inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, double v_shift,
                             long k, double* __restrict bottom,
-                            const double* __restrict inertia_weight, bool background_stress) {
+                            const double* __restrict inertia_weight, bool background_stress,
+                            const uint8_t* __restrict need) {
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
   const double cell_volume = g.h[0] * g.h[1] * g.h[2];
   // one-point rule at the centre of a box cell: N_i = 1/8, grad N_i = (+-1/(4 hx), ...)
@@ -836,6 +839,17 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
     const long crow = w.nc[0] * (j + w.nc[1] * k), nrow = sy * j + sz * k;
     for (long i = 0; i < w.nc[0]; ++i) {
       const long c = crow + i;
+      if constexpr (Weighted) {
+        if (need && !need[c]) {  // pinNeededCells()'s rule, below; runs of 8 left out at once
+          long next = i + 1;
+          uint64_t word;
+          while (next + 8 <= w.nc[0] && (std::memcpy(&word, need + crow + next, 8), word == 0)) {
+            next += 8;
+          }
+          i = next - 1;
+          continue;
+        }
+      }
       const double va = art_volume[c];
       if (va == 0) continue;
       const long n0 = nrow + i;
@@ -843,7 +857,7 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
                           n0 + sz + sy, n0 + sz + sy + 1};
       // every node pinned: nothing of this cell is used (nor is its deposit made, under pin)
       if constexpr (Weighted) {
-        if (allPinned(inertia_weight, nd)) continue;
+        if (!need && allPinned(inertia_weight, nd)) continue;
       }
       // the background velocity at the centre: the 8 nodes' sum (from +0, in node order) times
       // 1/8, which is the sum of the 8 terms v/8 to the bit (a power-of-two scaling is exact)
@@ -911,7 +925,8 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
 
 void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, double v_shift,
                               long k_begin, long k_end, double* bottom,
-                              const double* inertia_weight, bool background_stress) noexcept {
+                              const double* inertia_weight, bool background_stress,
+                              const uint8_t* need) noexcept {
   const long sz = w.nn[0] * w.nn[1];
   // this call's node layers: [k_begin, k_end] for the first layers, else (k_begin, k_end]
   // (node layer k_begin belongs to the call below, which ran the cells under it)
@@ -925,29 +940,31 @@ void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, doubl
     if (buffered) {
       if (inertia_weight) {
         forceCellsLayer<true, true>(g, w, inv_dt, v_shift, k, bottom, inertia_weight,
-                                    background_stress);
+                                    background_stress, need);
       } else {
         forceCellsLayer<true, false>(g, w, inv_dt, v_shift, k, bottom, nullptr,
-                                     background_stress);
+                                     background_stress, nullptr);
       }
     } else if (inertia_weight) {
       forceCellsLayer<false, true>(g, w, inv_dt, v_shift, k, nullptr, inertia_weight,
-                                   background_stress);
+                                   background_stress, need);
     } else {
       forceCellsLayer<false, false>(g, w, inv_dt, v_shift, k, nullptr, nullptr,
-                                    background_stress);
+                                    background_stress, nullptr);
     }
   }
 }
 
 void couplingForceCellsBottom(WindowView& w, long k, const double* bottom,
-                              const double* inertia_weight) noexcept {
+                              const double* inertia_weight, const uint8_t* need) noexcept {
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
   for (long j = 0; j < w.nc[1]; ++j) {
     for (long i = 0; i < w.nc[0]; ++i) {
-      if (w.art_volume[i + w.nc[0] * (j + w.nc[1] * k)] == 0) continue;
+      const long c = i + w.nc[0] * (j + w.nc[1] * k);
+      if (inertia_weight && need && !need[c]) continue;
+      if (w.art_volume[c] == 0) continue;
       const long n0 = i + sy * j + sz * k;
-      if (inertia_weight) {  // a cell forceCellsLayer() skipped: nothing kept for it
+      if (inertia_weight && !need) {  // a cell forceCellsLayer() skipped: nothing kept for it
         const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
                             n0 + sz + sy, n0 + sz + sy + 1};
         if (allPinned(inertia_weight, nd)) continue;

@@ -185,20 +185,20 @@ void depositVolumeSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
 
 /// Under pin, the window cells whose deposit the cell force reads: artificial volume and a node
 /// of weight < 1 (a cell whose 8 nodes all have weight 1 gives them nothing: the background
-/// imposes their velocity; couplingForceCells() skips it). need (cells) 1 or 0; `table` (nc[0] +
-/// 1) (nc[1] + 1) (nc[2] + 1) entries) their summed-volume table, for depositNeededSlab().
-/// Returns how many cells need their deposit.
-long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need,
-                    int32_t* table) noexcept;
+/// imposes their velocity; couplingForceCells() skips it). need (cells) 1 or 0 in the cell
+/// layers [k_begin, k_end) (z), so that calls on disjoint layers run concurrently. Returns how
+/// many of those cells need their deposit.
+long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, long k_begin,
+                    long k_end) noexcept;
 
 /// depositBoxesSlab()'s deposit lanes (not the volumes: depositVolumeSlab() made them) for the
-/// cells with need[c] in the slab only, from the samples whose box holds one (by `table`): the
-/// same bits in those cells as depositBoxesSlab(); the other cells' lanes are left as they were.
-/// Counts nothing (depositVolumeSlab() did).
+/// cells with need[c] in the slab only, from the samples whose box holds one: the same bits in
+/// those cells as depositBoxesSlab(); the other cells' lanes are left as they were. Counts
+/// nothing (depositVolumeSlab() did).
 void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                        const double* sw, const double* sv, const double* sa, const double* srho,
-                       const double* ssig, const DepositSlab* slab, const uint8_t* need,
-                       const int32_t* table) noexcept;
+                       const double* ssig, const DepositSlab* slab,
+                       const uint8_t* need) noexcept;
 
 /// The coupling force and mass change with the background's own one-point quadrature per cell
 /// applied to the body's deposit (depositBody()): for each cell c with artificial volume V^A_c,
@@ -217,9 +217,11 @@ void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
 /// With `background_stress` false the V^A_c sigma_c term is left out in the interior of the
 /// artificial domain, where the background leaves its own stress out of its forces
 /// (coupling.artificial_stress: exclude).
+/// `need` (with inertia_weight; may be null): pinNeededCells() of these weights, so that the
+/// cells are told apart by one byte each (the same cells and values as without it).
 void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0,
-                        const double* inertia_weight = nullptr,
-                        bool background_stress = true) noexcept;
+                        const double* inertia_weight = nullptr, bool background_stress = true,
+                        const uint8_t* need = nullptr) noexcept;
 
 /// couplingForceCells() over the window's cell layers [k_begin, k_end) (z): zeroes and adds to
 /// node layers [k_begin, k_end] (k_begin = 0) or (k_begin, k_end], so that calls on adjacent
@@ -230,11 +232,13 @@ void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_sh
 void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, double v_shift,
                               long k_begin, long k_end, double* bottom,
                               const double* inertia_weight = nullptr,
-                              bool background_stress = true) noexcept;
+                              bool background_stress = true,
+                              const uint8_t* need = nullptr) noexcept;
 /// Add the contributions kept in `bottom` by couplingForceCellsLayers(k_begin = k) to node
 /// layer k, in the order of the cells (with the same `inertia_weight`: it skips the same cells).
 void couplingForceCellsBottom(WindowView& w, long k, const double* bottom,
-                              const double* inertia_weight = nullptr) noexcept;
+                              const double* inertia_weight = nullptr,
+                              const uint8_t* need = nullptr) noexcept;
 
 /// Stress of cell `c` (local window index) for interpolation: its own when the cell is mostly
 /// real (fraction <= 0.5), else that of the nearest mostly-real cells (by centre distance,

@@ -1400,6 +1400,23 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
             couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t, iw);
           EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm))
               << (iw ? "weighted" : "unweighted");
+          if (iw == pinned.data()) {  // and with the needed cells given, as Mifem passes them
+            std::vector<uint8_t> need(w3.w.cells());
+            const long needed = pinNeededCells(w3.w, iw, need.data(), 0, w3.w.nc[2]);
+            long covered = 0;
+            for (double x : w3.av) covered += x != 0;
+            EXPECT_LT(needed, covered) << "the pinned block should cover whole cells";
+            std::fill(bottom.begin(), bottom.end(), 7.0);
+            pool.run([&](int t) {
+              couplingForceCellsLayers(g, w3.w, 1e-6, 3e-7, k_cut[t], k_cut[t + 1],
+                                       bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t, iw,
+                                       true, need.data());
+            });
+            for (int t = 1; t < 3; ++t)
+              couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t,
+                                       iw, need.data());
+            EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm)) << "with need";
+          }
           double fmax = 0;
           for (double f : w1.force) fmax = std::max(fmax, std::abs(f));
           EXPECT_GT(fmax, 0.0);
@@ -1560,8 +1577,9 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   ASSERT_GT(pinned, 20u);
   ASSERT_GT(ramp, 20u);
   std::vector<uint8_t> need(nc, 7);
-  std::vector<int32_t> table((part.w.nc[0] + 1) * (part.w.nc[1] + 1) * (part.w.nc[2] + 1), -5);
-  const long needed = pinNeededCells(part.w, weight.data(), need.data(), table.data());
+  const long kcut = part.w.nc[2] / 2;  // in two layer ranges
+  const long needed = pinNeededCells(part.w, weight.data(), need.data(), 0, kcut) +
+                      pinNeededCells(part.w, weight.data(), need.data(), kcut, part.w.nc[2]);
   long covered = 0, counted = 0;
   for (size_t cc = 0; cc < nc; ++cc) covered += part.av[cc] != 0, counted += need[cc] == 1;
   EXPECT_EQ(needed, counted);
@@ -1574,7 +1592,7 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   pool.run([&](int t) {
     slab[t].axis = 0, slab[t].lo = cuts[t], slab[t].hi = cuts[t + 1];
     depositNeededSlab(g, part.w, s.n, boxes.data(), s.w.data(), s.v.data(), s.a.data(),
-                      s.rho.data(), s.sig.data(), &slab[t], need.data(), table.data());
+                      s.rho.data(), s.sig.data(), &slab[t], need.data());
   });
   long same = 0;
   for (size_t cc = 0; cc < nc; ++cc) {
@@ -1587,7 +1605,13 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   std::vector<double> unpinned = weight;
   for (auto& x : unpinned) x = x == 1.0 ? std::nextafter(1.0, 0.0) : x;
   couplingForceCells(g, full.w, 1e-6, 3e-7, unpinned.data());
+  // (with the needed cells given, as Mifem passes them: the same bits as without)
+  SubWin again(wlo, whi);
+  again.stress = part.stress, again.density = part.density, again.vel = part.vel;
+  again.deposit = part.deposit, again.av = part.av, again.frac = part.frac;
+  couplingForceCells(g, again.w, 1e-6, 3e-7, weight.data(), true, need.data());
   couplingForceCells(g, part.w, 1e-6, 3e-7, weight.data());
+  EXPECT_TRUE(sameBits(again.force, part.force) && sameBits(again.dm, part.dm));
   size_t equal = 0, zero = 0, loaded = 0;
   for (size_t n = 0; n < nn; ++n) {
     const double* fp = &part.force[3 * n];
