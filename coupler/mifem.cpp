@@ -165,16 +165,19 @@ public:
         const size_t nc = static_cast<size_t>(w.cells());
         need_.resize(nc);
         const int nt = workers_.size();
-        long needed[kMaxThreads] = {};
+        long needed[kMaxThreads] = {}, covered[kMaxThreads] = {};
         workers_.run([&](int t) {
           size_t k0, k1;
           splitRange(static_cast<size_t>(w.nc[2]), t, nt, k0, k1);
           needed[t] = pinNeededCells(w, bg.node_pin_weight.data(), need_.data(),
-                                     static_cast<long>(k0), static_cast<long>(k1));
+                                     static_cast<long>(k0), static_cast<long>(k1), &covered[t]);
         });
-        needed_cells_ = 0;
-        for (int t = 0; t < nt; ++t) needed_cells_ += needed[t];
-        if (needed_cells_ > 0) {
+        long needed_cells = 0, covered_cells = 0;
+        for (int t = 0; t < nt; ++t) needed_cells += needed[t], covered_cells += covered[t];
+        // the next deposit in two passes only while few cells need their lanes (a body mostly
+        // within the ramp, a thin plate, needs most: one pass over the samples is cheaper)
+        split_next_ = 2 * needed_cells < covered_cells;
+        if (deposit_split_ && needed_cells > 0) {
           const int ns = slabs_ ? nt : 1;
           workers_.run([&](int t) {
             if (t >= ns) return;
@@ -349,14 +352,16 @@ private:
   /// depositBody() on nt slabs of the window along its longest direction, cut so that each
   /// holds about as many sample centres (every slab visits every sample: the same sums; only
   /// those whose box reaches the slab past their box's first test).
-  /// Under pin only the volumes (depositVolumeSlab()): backgroundForce() deposits the rest into
-  /// the cells that need it once the weights are known, on the same slabs (slab_, slabs_).
+  /// Under pin, while few cells need their lanes, only the volumes (depositVolumeSlab()):
+  /// backgroundForce() deposits the rest into the cells that need them once the weights are
+  /// known, on the same slabs (slab_, slabs_). Either way the same bits in the cells read.
   void depositCells(Background& bg, WindowView& w, KernelCounts& c) {
     const int nt = workers_.size();
     int axis = 0;
     for (int d = 1; d < 3; ++d) axis = w.nc[d] > w.nc[axis] ? d : axis;
+    deposit_split_ = pin_ && split_next_;
     auto part = [&](const DepositSlab* slab, KernelCounts& counts) {
-      if (pin_) {
+      if (deposit_split_) {
         depositVolumeSlab(bg.geom, w, n_, box_.data(), w_.data(), slab, counts, &reach_);
       } else {
         depositBoxesSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
@@ -468,7 +473,8 @@ private:
   DepositSlab slab_[kMaxThreads];  ///< depositCells()'s slabs (when slabs_), for the needed cells
   bool slabs_ = false;
   std::vector<uint8_t> need_;  ///< under pin: the cells whose deposit the force reads
-  long needed_cells_ = 0;
+  bool deposit_split_ = false;  ///< the last deposit made the volumes alone (pin: the lanes follow)
+  bool split_next_    = true;   ///< whether the next deposit is split (few cells needed last time)
   long memo_data_ = -1;  ///< bg.data_version the memos of substituted stresses were made with
   size_t n_ = 0;
   long sampled_ = -1, deposited_window_ = -1, deposited_sample_ = -1;

@@ -708,10 +708,10 @@ namespace {
 }  // namespace
 
 long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, long k_begin,
-                    long k_end) noexcept {
+                    long k_end, long* covered) noexcept {
   const long nx = w.nc[0], ny = w.nc[1];
   const long sy = w.nn[0], sz = w.nn[0] * w.nn[1];
-  long count = 0;
+  long count = 0, cov = 0;
   for (long k = std::max(0L, k_begin); k < std::min(k_end, w.nc[2]); ++k) {
     for (long j = 0; j < ny; ++j) {
       const long crow = nx * (j + ny * k), nrow = sy * j + sz * k;
@@ -722,18 +722,22 @@ long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, lo
       const double* __restrict r3 = r2 + sy;
       const double* __restrict av = w.art_volume + crow;
       uint8_t* __restrict nc = need + crow;
-      long row = 0;
+      long row = 0, row_covered = 0;
       for (long i = 0; i < nx; ++i) {
         const bool pinned = (r0[i] == 1.0) & (r0[i + 1] == 1.0) & (r1[i] == 1.0) &
                             (r1[i + 1] == 1.0) & (r2[i] == 1.0) & (r2[i + 1] == 1.0) &
                             (r3[i] == 1.0) & (r3[i + 1] == 1.0);
-        const bool on = (av[i] != 0) & !pinned;
+        const bool body = av[i] != 0;
+        const bool on = body & !pinned;
         nc[i] = on;
         row += on;
+        row_covered += body;
       }
       count += row;
+      cov += row_covered;
     }
   }
+  if (covered) *covered = cov;
   return count;
 }
 

@@ -187,9 +187,10 @@ void depositVolumeSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
 /// of weight < 1 (a cell whose 8 nodes all have weight 1 gives them nothing: the background
 /// imposes their velocity; couplingForceCells() skips it). need (cells) 1 or 0 in the cell
 /// layers [k_begin, k_end) (z), so that calls on disjoint layers run concurrently. Returns how
-/// many of those cells need their deposit.
+/// many of those cells need their deposit, and in `covered` (may be null) how many have
+/// artificial volume.
 long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, long k_begin,
-                    long k_end) noexcept;
+                    long k_end, long* covered = nullptr) noexcept;
 
 /// depositBoxesSlab()'s deposit lanes (not the volumes: depositVolumeSlab() made them) for the
 /// cells with need[c] in the slab only, from the samples whose box holds one: the same bits in

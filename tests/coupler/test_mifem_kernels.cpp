@@ -1578,11 +1578,13 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   ASSERT_GT(ramp, 20u);
   std::vector<uint8_t> need(nc, 7);
   const long kcut = part.w.nc[2] / 2;  // in two layer ranges
-  const long needed = pinNeededCells(part.w, weight.data(), need.data(), 0, kcut) +
-                      pinNeededCells(part.w, weight.data(), need.data(), kcut, part.w.nc[2]);
+  long cov0 = -1, cov1 = -1;
+  const long needed = pinNeededCells(part.w, weight.data(), need.data(), 0, kcut, &cov0) +
+                      pinNeededCells(part.w, weight.data(), need.data(), kcut, part.w.nc[2], &cov1);
   long covered = 0, counted = 0;
   for (size_t cc = 0; cc < nc; ++cc) covered += part.av[cc] != 0, counted += need[cc] == 1;
   EXPECT_EQ(needed, counted);
+  EXPECT_EQ(cov0 + cov1, covered);
   EXPECT_GT(needed, 0);
   EXPECT_LT(needed, covered) << "some covered cells should have all their nodes pinned";
   // the needed cells' lanes, in three slabs along x concurrently: those of the whole deposit
