@@ -69,6 +69,9 @@ struct Rank {
   /// euler: its stress is diagonal by construction (HELLO stress=diagonal, docs/protocol.md
   /// §4.1): its DATA carries cell_stress_diagonal (cells, 3) instead of cell_stress (cells, 6)
   bool diagonal_stress = false;
+  /// euler: it imposes the interface velocity as the protocol says (HELLO pin=impose): v =
+  /// target at weight 1, so the force and mass change there are not needed (sent as +0)
+  bool pin_imposed = false;
 };
 
 std::string vecText(const std::array<long, 3>& v) { return strf("(%ld, %ld, %ld)", v[0], v[1], v[2]); }
@@ -354,6 +357,10 @@ private:
       problem = strf("HELLO says stress=%s: a participant announces stress=full, or (euler "
                      "only) stress=diagonal when its stress has no shear by construction",
                      kv["stress"].c_str());
+    } else if (kv.count("pin") && !(kv["pin"] == "impose" && part == "euler")) {
+      problem = strf("HELLO says pin=%s: only the euler participant announces pin=impose (it "
+                     "imposes the interface velocity, docs/protocol.md §4.1)",
+                     kv["pin"].c_str());
     }
     if (!problem.empty()) {
       ++rejected_;
@@ -412,6 +419,7 @@ private:
     k.local = k.host == host_;
     k.bulk  = bulk;
     k.diagonal_stress = kv["stress"] == "diagonal";
+    k.pin_imposed     = kv["pin"] == "impose";
     // the direct channel (docs/protocol.md §8): a rank on this host that offers one, over ipc
     int chan_r = -1, chan_w = -1;
     std::string chan_why;
@@ -562,6 +570,17 @@ void Daemon::registration() {
     fail(strf("invalid mesh: %s", e.what()));
   }
   registered_ = true;
+  // pin's nodes of weight 1 get +0 force and mass change (and the work only they need is left
+  // out) when every euler rank said it imposes the interface velocity
+  bool imposed = coupling_.interface_velocity == "pin" && !euler_.empty();
+  for (const std::string& r : euler_) imposed = imposed && rank(r).pin_imposed;
+  bg_.pin_imposed = imposed;
+  if (coupling_.interface_velocity == "pin") {
+    log::info("interface velocity: pin, %s", imposed ? "imposed by every euler rank (pin=impose): "
+                                                       "no force or mass change at nodes of weight 1"
+                                                     : "not announced by every euler rank: the full "
+                                                       "force and mass change at every node");
+  }
   log::info("all %zu ranks registered in %.2f s: grid %d x %d x %d cells on %zu rank(s), body of "
             "%zu nodes, %zu elements, %zu boundary faces on %zu rank(s)",
             ranks_.size(), now() - t0, bg_.grid.cells[0], bg_.grid.cells[1], bg_.grid.cells[2],

@@ -158,7 +158,8 @@ public:
       });
     }
     if (cells_) {
-      if (pin_) {
+      const bool leave_out = pin_ && bg.pin_imposed;
+      if (leave_out) {
         // the deposit lanes of the cells the force reads: those with a node the background does
         // not pin (deposit() made the volumes alone; docs/coupling.md, "What pin leaves out")
         const Timed timed(*this, 1);
@@ -192,7 +193,7 @@ public:
       // background pins get it, the fluid nodes of partly covered cells are not pulled towards
       // the body by a fixed fraction per step (docs/coupling.md, "Interface velocity")
       forceCells(bg, w, dt, v_shift, pin_ ? bg.node_pin_weight.data() : nullptr,
-                 pin_ ? need_.data() : nullptr);
+                 leave_out ? need_.data() : nullptr);
       return;
     }
     const double* v = v_.data();
@@ -359,7 +360,7 @@ private:
     const int nt = workers_.size();
     int axis = 0;
     for (int d = 1; d < 3; ++d) axis = w.nc[d] > w.nc[axis] ? d : axis;
-    deposit_split_ = pin_ && split_next_;
+    deposit_split_ = pin_ && bg.pin_imposed && split_next_;
     auto part = [&](const DepositSlab* slab, KernelCounts& counts) {
       if (deposit_split_) {
         depositVolumeSlab(bg.geom, w, n_, box_.data(), w_.data(), slab, counts, &reach_);

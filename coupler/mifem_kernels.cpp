@@ -697,16 +697,6 @@ void depositVolumeSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
       [&](size_t q, SampleBox&) -> const SampleBox& { return box[q]; }, lo, hi);
 }
 
-namespace {
-/// Whether the 8 nodes nd of a cell all have interface weight exactly 1 (pinned: the background
-/// imposes their velocity, so the cell's coupling force and mass change are used by none).
-[[gnu::always_inline]] inline bool allPinned(const double* __restrict weight, const long* nd) {
-  bool all = true;
-  for (int a = 0; a < 8; ++a) all &= weight[nd[a]] == 1.0;
-  return all;
-}
-}  // namespace
-
 long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, long k_begin,
                     long k_end, long* covered) noexcept {
   const long nx = w.nc[0], ny = w.nc[1];
@@ -715,7 +705,8 @@ long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, lo
   for (long k = std::max(0L, k_begin); k < std::min(k_end, w.nc[2]); ++k) {
     for (long j = 0; j < ny; ++j) {
       const long crow = nx * (j + ny * k), nrow = sy * j + sz * k;
-      // allPinned() of each cell of the row from its 4 node rows, branch-free (vector lanes)
+      // whether all 8 nodes of each cell of the row have weight 1, from its 4 node rows,
+      // branch-free (vector lanes)
       const double* __restrict r0 = weight + nrow;
       const double* __restrict r1 = r0 + sy;
       const double* __restrict r2 = r0 + sz;
@@ -859,10 +850,6 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
       const long n0 = nrow + i;
       const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
                           n0 + sz + sy, n0 + sz + sy + 1};
-      // every node pinned: nothing of this cell is used (nor is its deposit made, under pin)
-      if constexpr (Weighted) {
-        if (!need && allPinned(inertia_weight, nd)) continue;
-      }
       // the background velocity at the centre: the 8 nodes' sum (from +0, in node order) times
       // 1/8, which is the sum of the 8 terms v/8 to the bit (a power-of-two scaling is exact)
       V4 sum = {0, 0, 0, 0};
@@ -888,14 +875,15 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
       V4 f4[8];
       double dma[8];  // per node (Weighted: 0 at a pinned node)
       if constexpr (Weighted) {
-        // a pinned node (weight 1) gets +0: its velocity is imposed whatever its force and mass
+        // with `need`, a pinned node (weight 1) gets +0: the background imposes its velocity
+        const double one = need ? 1.0 : NAN;  // (nothing equals NaN: no node left out)
         for (int a = 0; a < 8; ++a) {
           const double wa = inertia_weight[nd[a]];
           const V4 ia = in4 * wa;
           const V4 fa = ia + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
                         (((a >> 2) & 1) ? colz : -colz);
-          f4[a]  = wa == 1.0 ? V4{0, 0, 0, 0} : fa;
-          dma[a] = wa == 1.0 ? 0.0 : dm;
+          f4[a]  = wa == one ? V4{0, 0, 0, 0} : fa;
+          dma[a] = wa == one ? 0.0 : dm;
         }
       } else {
         for (int a = 0; a < 8; ++a) dma[a] = dm;
@@ -965,14 +953,9 @@ void couplingForceCellsBottom(WindowView& w, long k, const double* bottom,
   for (long j = 0; j < w.nc[1]; ++j) {
     for (long i = 0; i < w.nc[0]; ++i) {
       const long c = i + w.nc[0] * (j + w.nc[1] * k);
-      if (inertia_weight && need && !need[c]) continue;
+      if (inertia_weight && need && !need[c]) continue;  // left out: nothing kept for it
       if (w.art_volume[c] == 0) continue;
       const long n0 = i + sy * j + sz * k;
-      if (inertia_weight && !need) {  // a cell forceCellsLayer() skipped: nothing kept for it
-        const long nd[8] = {n0, n0 + 1, n0 + sy, n0 + sy + 1, n0 + sz, n0 + sz + 1,
-                            n0 + sz + sy, n0 + sz + sy + 1};
-        if (allPinned(inertia_weight, nd)) continue;
-      }
       const long nd[4] = {n0, n0 + 1, n0 + sy, n0 + sy + 1};
       for (int a = 0; a < 4; ++a) {
         const double* b = bottom + 4 * (4 * (i + w.nc[0] * j) + a);

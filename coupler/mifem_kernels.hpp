@@ -185,7 +185,7 @@ void depositVolumeSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
 
 /// Under pin, the window cells whose deposit the cell force reads: artificial volume and a node
 /// of weight < 1 (a cell whose 8 nodes all have weight 1 gives them nothing: the background
-/// imposes their velocity; couplingForceCells() skips it). need (cells) 1 or 0 in the cell
+/// imposes their velocity; couplingForceCells() given `need` skips it). need (cells) 1 or 0 in the cell
 /// layers [k_begin, k_end) (z), so that calls on disjoint layers run concurrently. Returns how
 /// many of those cells need their deposit, and in `covered` (may be null) how many have
 /// artificial volume.
@@ -212,14 +212,14 @@ void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
 /// `inertia_weight` (per window node, may be null = 1) scales each node's share of the inertial
 /// term (coupling.interface_velocity: pin passes the interface weights: a node the background
 /// pins gets the direct forcing, a fluid node outside the body is not pulled towards the body's
-/// velocity by a fixed fraction per step; the stress and mass terms are unchanged). With it, a
-/// node of weight exactly 1 gets +0 force and mass change and a cell whose 8 nodes all have
-/// weight 1 is skipped (its deposit not read): the background imposes those nodes' velocity.
+/// velocity by a fixed fraction per step; the stress and mass terms are unchanged).
 /// With `background_stress` false the V^A_c sigma_c term is left out in the interior of the
 /// artificial domain, where the background leaves its own stress out of its forces
 /// (coupling.artificial_stress: exclude).
-/// `need` (with inertia_weight; may be null): pinNeededCells() of these weights, so that the
-/// cells are told apart by one byte each (the same cells and values as without it).
+/// `need` (with inertia_weight; may be null): pinNeededCells() of these weights, when the
+/// background imposes the interface velocity (Background::pin_imposed): a node of weight exactly
+/// 1 then gets +0 force and mass change and only the cells with need[c] are run (their deposit
+/// alone is read); every other node gets the same bits as without `need`.
 void couplingForceCells(const GridGeom& g, WindowView& w, double dt, double v_shift = 0,
                         const double* inertia_weight = nullptr, bool background_stress = true,
                         const uint8_t* need = nullptr) noexcept;

@@ -67,6 +67,9 @@ struct Background {
   /// coupling.interface_velocity: pin — per window node the weight and target velocity the
   /// background imposes after its velocity update (interfaceVelocity(); empty with relax)
   std::vector<double> node_pin_weight, node_pin_velocity, pin_scratch;
+  /// every euler rank imposes the interface velocity (HELLO pin=impose): v = target at weight 1,
+  /// so the method leaves those nodes' force and mass change out (+0)
+  bool pin_imposed = false;
   long window_version = 0;  ///< increases whenever the window box changes
   long data_version   = 0;  ///< increases with every DATA assembled into the window
   std::vector<uint8_t> real_state;

@@ -187,6 +187,8 @@ struct Participant::Impl {
   std::vector<const FieldInfo*> reply_filled;
   /// setDiagonalStress(): offered at HELLO; agreed in WELCOME (stress=diagonal)
   bool diagonal_offer = false, diagonal_stress = false;
+  /// setInterfaceVelocityImposed(): said at HELLO (pin=impose)
+  bool pin_imposed = false;
   /// arrays of `current` whose values readData() tests in its copy (or view() on its first
   /// call): acceptStep() checked their sizes only, so the data is read once
   std::vector<const FieldInfo*> unchecked;
@@ -392,6 +394,7 @@ struct Participant::Impl {
         {"role", grid ? "grid" : "mesh"},
         {"stable_dt", strf("%.17g", stable_dt)}};
     if (grid && diagonal_offer) kv.push_back({"stress", "diagonal"});
+    if (grid && pin_imposed) kv.push_back({"pin", "impose"});
     if (seg_up && seg_down) {
       kv.push_back({"shm_up_fd", std::to_string(seg_up->fd())});
       kv.push_back({"shm_up_token", seg_up->token()});
@@ -984,6 +987,16 @@ void Participant::setDiagonalStress() {
 }
 
 bool Participant::diagonalStress() const { return impl_->diagonal_stress; }
+
+void Participant::setInterfaceVelocityImposed() {
+  Impl& m = *impl_;
+  m.requireState(Impl::State::Created, "setInterfaceVelocityImposed");
+  if (!m.grid) {
+    throw UsageError("Participant::setInterfaceVelocityImposed: only the euler (grid) "
+                     "participant is sent an interface velocity");
+  }
+  m.pin_imposed = true;
+}
 
 std::span<double> Participant::replyData(const std::string& name) {
   Impl& m = *impl_;

@@ -73,6 +73,7 @@ int runCoupled(const scene::Scene& scene, const app::Args& args) {
   // without strength or tensor viscosity the stress is -(p + q_d) on the diagonal, its shear 0
   // by construction: the DATA carries 3 components per cell instead of 6 (docs/protocol.md)
   if (solver.diagonalStress() && !gather) p.setDiagonalStress();
+  if (pin) p.setInterfaceVelocityImposed();  // Solver::lagrangeStep(): v = target at weight 1
   const double dt0 = solver.stableDt();
   refresh();
   auto writeAll = [&] {

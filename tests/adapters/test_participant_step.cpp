@@ -78,6 +78,7 @@ public:
     return got_ ? &data_ : nullptr;
   }
   std::string hello_stress;  ///< what the participant's HELLO said of `stress`
+  std::string hello_pin;     ///< and of `pin`
 
 private:
   FakeCoupler(const std::string& endpoint, std::string stress,
@@ -97,6 +98,7 @@ private:
       if (ev.message.type == Type::Hello) {
         peer         = ev.peer;
         hello_stress = ev.message.keyValues()["stress"];
+        hello_pin    = ev.message.keyValues()["pin"];
         std::vector<std::pair<std::string, std::string>> kv{{"method", "mifem"}, {"bulk", "zmq"}};
         if (!stress.empty()) kv.emplace_back("stress", stress);
         Message w(Type::Welcome);
@@ -171,6 +173,7 @@ TEST(ParticipantStep, GoodArraysAreReadIntoTheBlockWithZerosElsewhere) {
   FakeCoupler fake(ep, fillGood);
   auto p = makeEuler(ep);
   p.initialize();
+  EXPECT_EQ(fake.hello_pin, "");  // not said: the coupler sends the full force and mass change
   const long nx = kCells[0] + 1, ny = kCells[1] + 1, nz = kCells[2] + 1;
   std::vector<double> force(3 * nx * ny * nz, -7.0), dm(nx * ny * nz, -7.0);
   p.readData("node_force", force);
@@ -295,8 +298,10 @@ TEST(ParticipantStep, ReplyDataIsSentAsFilledAndADiagonalStressGoesAsItsThreeCom
   FakeCoupler fake(ep, FakeCoupler::Reply{"diagonal"});
   auto p = makeEuler(ep);
   p.setDiagonalStress();
+  p.setInterfaceVelocityImposed();
   p.initialize();
   EXPECT_EQ(fake.hello_stress, "diagonal");
+  EXPECT_EQ(fake.hello_pin, "impose");
   ASSERT_TRUE(p.diagonalStress());
   const auto rc = p.replyCells(), rn = p.replyNodes();
   EXPECT_EQ(rc, (std::array<long, 6>{1, 1, 1, 3, 2, 2}));

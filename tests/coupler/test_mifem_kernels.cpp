@@ -1379,8 +1379,9 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
         // without and with per-node inertia weights in [0, 1] (interface_velocity: pin)
         std::vector<double> weight(w1.w.nodes());
         for (auto& x : weight) x = 0.5 + 0.5 * u(rng);
-        // and with a block of pinned nodes (weight 1: the cells all of whose nodes are pinned
-        // are skipped, by the parts and by couplingForceCellsBottom() alike)
+        // and with a block of pinned nodes (weight 1; with the needed cells below, the cells all
+        // of whose nodes are pinned are skipped, by the parts and by couplingForceCellsBottom()
+        // alike)
         std::vector<double> pinned = weight;
         for (long k = 1; k < w1.w.nn[2]; ++k)
           for (long j = 2; j < 9; ++j)
@@ -1400,7 +1401,7 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
             couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t, iw);
           EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm))
               << (iw ? "weighted" : "unweighted");
-          if (iw == pinned.data()) {  // and with the needed cells given, as Mifem passes them
+          if (iw == pinned.data()) {  // with the needed cells, as Mifem passes them
             std::vector<uint8_t> need(w3.w.cells());
             const long needed = pinNeededCells(w3.w, iw, need.data(), 0, w3.w.nc[2]);
             long covered = 0;
@@ -1415,7 +1416,12 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
             for (int t = 1; t < 3; ++t)
               couplingForceCellsBottom(w3.w, k_cut[t], bottom.data() + 16 * w3.w.nc[0] * w3.w.nc[1] * t,
                                        iw, need.data());
-            EXPECT_TRUE(sameBits(w1.force, w3.force) && sameBits(w1.dm, w3.dm)) << "with need";
+            SubWin w7(wb[0], wb[1]);  // serially, with need
+            w7.stress = w1.stress, w7.density = w1.density, w7.vel = w1.vel;
+            w7.deposit = w1.deposit, w7.av = w1.av, w7.frac = w1.frac;
+            couplingForceCells(g, w7.w, 1e-6, 3e-7, iw, true, need.data());
+            EXPECT_TRUE(sameBits(w7.force, w3.force) && sameBits(w7.dm, w3.dm)) << "with need";
+            EXPECT_FALSE(sameBits(w1.force, w3.force)) << "the pinned nodes should be left out";
           }
           double fmax = 0;
           for (double f : w1.force) fmax = std::max(fmax, std::abs(f));
@@ -1536,10 +1542,9 @@ double maxAbsDiff(const std::vector<double>& a, const std::vector<double>& b, lo
 
 TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   // a warped body: the deposit in two parts under pin (the volumes, then the lanes of the cells
-  // with a node of weight < 1) against the whole deposit; the force with the body's own pin
-  // weights against the force with every weight 1 moved to the double below it (no node pinned,
-  // no cell skipped) from the whole deposit: the same bits at every node the background does
-  // not pin, +0 at the pinned ones
+  // with a node of weight < 1) against the whole deposit; the force with the needed cells (the
+  // background imposes the interface velocity) against the weighted force from the whole
+  // deposit: the same bits at every node the background does not pin, +0 at the pinned ones
   const GridGeom g = grid();
   const double lo[3] = {-0.57, -0.43, -0.36}, hi[3] = {0.38, 0.31, 0.27};
   const BoxMesh m(lo, hi, 8, 7, 6, 0.2, 5);
@@ -1603,17 +1608,9 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
                         kDepLanes * sizeof(double)) == 0;
   }
   EXPECT_EQ(same, needed);
-  // the force
-  std::vector<double> unpinned = weight;
-  for (auto& x : unpinned) x = x == 1.0 ? std::nextafter(1.0, 0.0) : x;
-  couplingForceCells(g, full.w, 1e-6, 3e-7, unpinned.data());
-  // (with the needed cells given, as Mifem passes them: the same bits as without)
-  SubWin again(wlo, whi);
-  again.stress = part.stress, again.density = part.density, again.vel = part.vel;
-  again.deposit = part.deposit, again.av = part.av, again.frac = part.frac;
-  couplingForceCells(g, again.w, 1e-6, 3e-7, weight.data(), true, need.data());
-  couplingForceCells(g, part.w, 1e-6, 3e-7, weight.data());
-  EXPECT_TRUE(sameBits(again.force, part.force) && sameBits(again.dm, part.dm));
+  // the force: every cell from the whole deposit, and the needed ones from the parts
+  couplingForceCells(g, full.w, 1e-6, 3e-7, weight.data());
+  couplingForceCells(g, part.w, 1e-6, 3e-7, weight.data(), true, need.data());
   size_t equal = 0, zero = 0, loaded = 0;
   for (size_t n = 0; n < nn; ++n) {
     const double* fp = &part.force[3 * n];
@@ -1629,6 +1626,10 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   EXPECT_EQ(zero, pinned);
   EXPECT_EQ(equal, nn - pinned);
   EXPECT_GT(loaded, 20u);
+  // without `need` (a background that does not impose the velocity) the pinned nodes keep theirs
+  size_t kept = 0;
+  for (size_t n = 0; n < nn; ++n) kept += weight[n] == 1.0 && full.force[3 * n] != 0;
+  EXPECT_GT(kept, pinned / 2);
 }
 
 TEST(MifemKernels, PinHintsFollowAMovingDeformingBodyAsTheSearchDoes) {

@@ -125,6 +125,13 @@ public:
   /// After initialize(): the coupler agreed to setDiagonalStress(): fill
   /// replyData("cell_stress_diagonal"), not "cell_stress".
   bool diagonalStress() const;
+  /// Grid participant, before initialize(), with coupling.interface_velocity: pin: this solver
+  /// imposes the interface velocity as the protocol says (docs/protocol.md §4.1): v <- v_target
+  /// exactly at a node of node_pin_weight 1, v <- v + w (v_target - v) elsewhere. Said at HELLO
+  /// (pin=impose); the coupler then sends node_force and node_mass_increment as +0 at the nodes
+  /// of weight 1 (whose velocity they would not change) and leaves out the work only they need.
+  /// A participant that does not call it gets the full force and mass change everywhere.
+  void setInterfaceVelocityImposed();
   /// Registration, mesh exchange, initial data; returns when the first step is known.
   /// Preconditions: setGrid or setMesh (+ setSurface), setStableTimeStep, and the initial
   /// writeData of every array the participant writes.
