@@ -180,11 +180,13 @@ public:
         split_next_ = 2 * needed_cells < covered_cells;
         if (deposit_split_ && needed_cells > 0) {
           const int ns = slabs_ ? nt : 1;
+          const size_t np = static_cast<size_t>(w.nc[0] + w.nc[1] + w.nc[2]);
+          need_planes_.resize(np * static_cast<size_t>(ns));
           workers_.run([&](int t) {
             if (t >= ns) return;
             depositNeededSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
                               rho_.data(), sig_.data(), slabs_ ? &slab_[t] : nullptr,
-                              need_.data());
+                              need_.data(), need_planes_.data() + np * static_cast<size_t>(t));
           });
         }
       }
@@ -474,6 +476,7 @@ private:
   DepositSlab slab_[kMaxThreads];  ///< depositCells()'s slabs (when slabs_), for the needed cells
   bool slabs_ = false;
   std::vector<uint8_t> need_;  ///< under pin: the cells whose deposit the force reads
+  std::vector<uint8_t> need_planes_;  ///< depositNeededSlab()'s scratch, per slab
   bool deposit_split_ = false;  ///< the last deposit made the volumes alone (pin: the lanes follow)
   bool split_next_    = true;   ///< whether the next deposit is split (few cells needed last time)
   long memo_data_ = -1;  ///< bg.data_version the memos of substituted stresses were made with

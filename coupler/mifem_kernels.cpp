@@ -734,13 +734,9 @@ long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, lo
 
 void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
                        const double* sw, const double* sv, const double* sa, const double* srho,
-                       const double* ssig, const DepositSlab* slab,
-                       const uint8_t* need) noexcept {
+                       const double* ssig, const DepositSlab* slab, const uint8_t* need,
+                       uint8_t* planes) noexcept {
   (void)g;
-  forSlabCells(w, slab, [&](long c) {
-    if (!need[c]) return;
-    for (int i = 0; i < kDepLanes; ++i) w.deposit[kDepLanes * c + i] = 0;
-  });
   double* __restrict dep = w.deposit;
   const WindowCells wc(w);
   long slo[3] = {0, 0, 0}, shi[3] = {w.nc[0], w.nc[1], w.nc[2]};  // the slab, window-local
@@ -748,6 +744,30 @@ void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
     slo[slab->axis] = std::clamp(slab->lo - w.lo[slab->axis], 0L, w.nc[slab->axis]);
     shi[slab->axis] = std::clamp(slab->hi - w.lo[slab->axis], slo[slab->axis], w.nc[slab->axis]);
   }
+  // the needed cells' lanes zeroed, and per direction the cell planes of the slab holding one
+  // (a sample whose box misses them in some direction has nothing to add: most, on the seed)
+  uint8_t* px = planes;
+  uint8_t* py = px + w.nc[0];
+  uint8_t* pz = py + w.nc[1];
+  std::fill(planes, planes + w.nc[0] + w.nc[1] + w.nc[2], uint8_t{0});
+  for (long k = slo[2]; k < shi[2]; ++k)
+    for (long j = slo[1]; j < shi[1]; ++j) {
+      const long row = w.nc[0] * (j + w.nc[1] * k);
+      const uint8_t* r = need + row;
+      uint8_t any = 0;
+      for (long i = slo[0]; i < shi[0]; ++i) px[i] |= r[i], any |= r[i];
+      if (!any) continue;
+      py[j] = pz[k] = 1;
+      for (long i = slo[0]; i < shi[0]; ++i) {
+        if (!r[i]) continue;
+        for (int l = 0; l < kDepLanes; ++l) dep[kDepLanes * (row + i) + l] = 0;
+      }
+    }
+  auto anyIn = [](const uint8_t* p, long a, long e) {
+    uint8_t any = 0;
+    for (long i = a; i < e; ++i) any |= p[i];
+    return any != 0;
+  };
   for (size_t q = 0; q < ns; ++q) {
     const SampleBox& b = box[q];
     if (b.outside_grid) continue;
@@ -759,7 +779,9 @@ void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
       e[d] = std::min(static_cast<long>(b.first[d]) + b.count[d] - w.lo[d], shi[d]);
       empty = empty || e[d] <= a[d];
     }
-    if (empty) continue;
+    if (empty || !anyIn(px, a[0], e[0]) || !anyIn(py, a[1], e[1]) || !anyIn(pz, a[2], e[2])) {
+      continue;
+    }
     uint8_t any = 0;  // a needed cell in the box (its rows along x, OR-ed)
     for (long k = a[2]; k < e[2]; ++k)
       for (long j = a[1]; j < e[1]; ++j) {

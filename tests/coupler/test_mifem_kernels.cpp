@@ -1596,10 +1596,12 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   Workers pool(3);
   DepositSlab slab[3];
   const long cuts[4] = {wlo[0], wlo[0] + 5, wlo[0] + 6, whi[0]};
+  std::vector<uint8_t> planes(3 * (part.w.nc[0] + part.w.nc[1] + part.w.nc[2]), 9);
   pool.run([&](int t) {
     slab[t].axis = 0, slab[t].lo = cuts[t], slab[t].hi = cuts[t + 1];
     depositNeededSlab(g, part.w, s.n, boxes.data(), s.w.data(), s.v.data(), s.a.data(),
-                      s.rho.data(), s.sig.data(), &slab[t], need.data());
+                      s.rho.data(), s.sig.data(), &slab[t], need.data(),
+                      planes.data() + t * (part.w.nc[0] + part.w.nc[1] + part.w.nc[2]));
   });
   long same = 0;
   for (size_t cc = 0; cc < nc; ++cc) {
