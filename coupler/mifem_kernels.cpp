@@ -1866,7 +1866,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
                             long n_hi, size_t n_elem, const int64_t* hex8, const uint8_t* alive,
                             const double* x, const double* v, const double* a, double v_shift,
                             double* weight, double* target, double* scratch,
-                            double* planes, PinCache* cache) noexcept {
+                            double* planes, PinCache* cache, const double* reach) noexcept {
   const long sy = w.nc[0], sz = w.nc[0] * w.nc[1];
   const long ny = w.nn[0], nz = w.nn[0] * w.nn[1];
   const double hmin  = std::fmin(g.h[0], std::fmin(g.h[1], g.h[2]));
@@ -1895,6 +1895,20 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   //     node still inside it (the search's rule: clamped point within the snap) is done, the
   //     others (moved out, outside the body now, a hint to a dead element or past the mesh) are
   //     left to the search
+  // 1a. with `reach` (the body's bounds), a node outside them grown by delta in some direction
+  //     lies in no element's grown box, so the search would leave it weight 0, target 0 and no
+  //     hint: it is not to locate (the global node ranges of the search's box test, with a wider
+  //     margin: a superset of every element's)
+  double rlo[3] = {-INFINITY, -INFINITY, -INFINITY}, rhi[3] = {INFINITY, INFINITY, INFINITY};
+  if (reach) {
+    for (int d = 0; d < 3; ++d) {
+      rlo[d] = std::ceil((reach[d] - delta - g.lower[d]) / g.h[d] - 1e-6);
+      rhi[d] = std::floor((reach[3 + d] + delta - g.lower[d]) / g.h[d] + 1e-6);
+    }
+  }
+  // this call's nodes along x within reach: local [ia, ib]
+  const long ia = static_cast<long>(std::fmax(rlo[0] - double(w.lo[0]), -1.0));
+  const long ib = static_cast<long>(std::fmin(rhi[0] - double(w.lo[0]), double(w.nn[0])));
   long pending = 0;  // nodes to locate
   long hits    = 0;  // located by their hint (cache->hits)
   int32_t* hint    = cache ? cache->elem : nullptr;
@@ -1915,19 +1929,23 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
       };
       // the row's flags (scratch), branch-free (weight and target: in the search or step 3)
+      const bool row_in = gj >= rlo[1] && gj <= rhi[1] && gk >= rlo[2] && gk <= rhi[2];
       long on_row = 0, i = nlo[0];
       const long ie = std::min(nhi[0], w.nc[0]);
+      if (!row_in) {
+        for (; i < nhi[0]; ++i) scratch[row + i] = -1.0;
+      }
       if (i == 0) {
-        const bool on = cellOn(0);
+        const bool on = cellOn(0) & (0 >= ia) & (0 <= ib);
         scratch[row] = on ? INFINITY : -1.0, on_row += on, i = 1;
       }
       for (; i < ie; ++i) {
-        const bool on = cellOn(i - 1) | cellOn(i);
+        const bool on = (cellOn(i - 1) | cellOn(i)) & (i >= ia) & (i <= ib);
         scratch[row + i] = on ? INFINITY : -1.0;
         on_row += on;
       }
       if (i < nhi[0]) {  // the last node, i = nc[0]
-        const bool on = cellOn(i - 1);
+        const bool on = cellOn(i - 1) & (i >= ia) & (i <= ib);
         scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
       }
       pending += on_row;

@@ -350,6 +350,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
                             long n_hi, size_t n_elem, const int64_t* hex8, const uint8_t* alive,
                             const double* x, const double* v, const double* a, double v_shift,
                             double* weight, double* target, double* scratch,
-                            double* planes, PinCache* cache = nullptr) noexcept;
+                            double* planes, PinCache* cache = nullptr,
+                            const double* reach = nullptr) noexcept;
 
 }  // namespace celeris::coupler
