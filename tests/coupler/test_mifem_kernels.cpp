@@ -1504,7 +1504,7 @@ void depositInto(const GridGeom& g, WindowView& w, const BoxMesh& m, const uint8
 long pinParts(Workers& pool, int parts, int axis, const GridGeom& g, const WindowView& w,
               const BoxMesh& m, const uint8_t* alive, const std::vector<double>& v,
               const std::vector<double>& a, double vs, std::vector<double>& wgt,
-              std::vector<double>& tgt, int32_t* hint) {
+              std::vector<double>& tgt, int32_t* hint, const double* reach = nullptr) {
   const long nn = w.nodes(), np = w.nn[0] + w.nn[1] + w.nn[2];
   wgt.assign(nn, 7.0), tgt.assign(3 * nn, 7.0);
   std::vector<double> scratch(nn, 7.0), planes(parts * np, 7.0);
@@ -1522,7 +1522,7 @@ long pinParts(Workers& pool, int parts, int axis, const GridGeom& g, const Windo
     interfaceVelocityNodes(g, w, axis, n * t / parts, n * (t + 1) / parts, m.elems(),
                            m.hex.data(), alive, m.x.data(), v.data(), a.data(), vs, wgt.data(),
                            tgt.data(), scratch.data(), planes.data() + t * np,
-                           hint ? &cache[t] : nullptr);
+                           hint ? &cache[t] : nullptr, reach);
   });
   long hits = 0;
   for (const auto& c : cache) hits += c.hits;
@@ -1791,6 +1791,62 @@ TEST(MifemKernels, PinHintsFollowAMovingDeformingBodyAsTheSearchDoes) {
   EXPECT_LT(hits_at[25], inside_at[25] / 2);
   EXPECT_GT(hits_at[40], 8 * inside_at[40] / 10);
   EXPECT_GT(hits_at[21], 8 * inside_at[21] / 10);
+}
+
+TEST(MifemKernels, PinGivesNodesBeyondTheBodysReachTheSearchsValues) {
+  // a warped body whose faces lie inside cells: nodes of its partly covered cells that lie more
+  // than half a cell beyond its bounds are left out of the search by `reach`, and every node
+  // gets the bits it gets without it (weight 0 and target 0 for those), with and without hints
+  const GridGeom g = grid();
+  const double lo[3] = {-0.43, -0.31, -0.22}, hi[3] = {0.37, 0.29, 0.24};
+  const BoxMesh m(lo, hi, 6, 5, 4, 0.2, 5);
+  std::vector<uint8_t> alive(m.elems(), 1);
+  const double A[3][3] = {{1.5, -2.0, 0.4}, {0.7, -1.1, 2.2}, {-0.3, 0.9, 1.3}};
+  const double b[3] = {-3.0, 6.0, 1.5}, acc[3] = {-2e2, 4e2, 1e3};
+  std::vector<double> v, a;
+  affineVelocity(m, A, b, acc, v, a);
+  Workers pool(2);
+  const long wlo[3] = {0, 0, 0}, whi[3] = {20, 16, 12};
+  SubWin sw(wlo, whi);
+  depositInto(g, sw.w, m, alive.data(), v, a);
+  double bounds[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
+  for (size_t i = 0; i < m.nodes(); ++i)
+    for (int d = 0; d < 3; ++d) {
+      bounds[d] = std::min(bounds[d], m.x[3 * i + d]);
+      bounds[3 + d] = std::max(bounds[3 + d], m.x[3 * i + d]);
+    }
+  // the nodes with some body in their cells but beyond the bounds by more than h/2 somewhere
+  long beyond = 0;
+  for (long k = 0; k < sw.w.nn[2]; ++k)
+    for (long j = 0; j < sw.w.nn[1]; ++j)
+      for (long i = 0; i < sw.w.nn[0]; ++i) {
+        bool body = false;
+        for (long c = 0; c < 8; ++c) {
+          const long ci = i - 1 + (c & 1), cj = j - 1 + ((c >> 1) & 1), ck = k - 1 + (c >> 2);
+          if (ci < 0 || cj < 0 || ck < 0 || ci >= sw.w.nc[0] || cj >= sw.w.nc[1] || ck >= sw.w.nc[2]) continue;
+          body = body || sw.frac[ci + sw.w.nc[0] * (cj + sw.w.nc[1] * ck)] > 0;
+        }
+        const long gi[3] = {wlo[0] + i, wlo[1] + j, wlo[2] + k};
+        bool out = false;
+        for (int d = 0; d < 3; ++d) {
+          const double xn = g.lower[d] + gi[d] * g.h[d];
+          out = out || xn < bounds[d] - 0.5 * g.h[d] - 1e-9 || xn > bounds[3 + d] + 0.5 * g.h[d] + 1e-9;
+        }
+        beyond += body && out;
+      }
+  EXPECT_GT(beyond, 50) << "the body should leave nodes beyond its reach in partly covered cells";
+  const long nn = sw.w.nodes();
+  for (int axis = 0; axis < 3; ++axis) {
+    std::vector<double> w0, t0, w1, t1;
+    std::vector<int32_t> h0(nn, -1), h1(nn, -1);
+    pinParts(pool, 2, axis, g, sw.w, m, alive.data(), v, a, 1e-4, w0, t0, h0.data());
+    pinParts(pool, 2, axis, g, sw.w, m, alive.data(), v, a, 1e-4, w1, t1, h1.data(), bounds);
+    EXPECT_TRUE(sameBits(w0, w1) && sameBits(t0, t1) && h0 == h1) << "no hints, axis " << axis;
+    // again with the hints just found (the cached path first)
+    pinParts(pool, 2, axis, g, sw.w, m, alive.data(), v, a, 1e-4, w0, t0, h0.data());
+    pinParts(pool, 2, axis, g, sw.w, m, alive.data(), v, a, 1e-4, w1, t1, h1.data(), bounds);
+    EXPECT_TRUE(sameBits(w0, w1) && sameBits(t0, t1) && h0 == h1) << "hints, axis " << axis;
+  }
 }
 
 TEST(MifemKernels, PinHintsAreCheckedBeforeUse) {
