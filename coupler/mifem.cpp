@@ -146,10 +146,7 @@ public:
         pin_maps_.reset(new double[pin_maps_size_]);
       }
       // the body's bounds: nodes beyond them by half a cell are out of every element's reach
-      if (bounds_version_ != body.version) {
-        body.bounds(bounds_, bounds_ + 3);
-        bounds_version_ = body.version;
-      }
+      body.bounds(bounds_, bounds_ + 3);
       workers_.run([&](int t) {
         size_t i0, i1;
         splitRange(static_cast<size_t>(w.nn[axis]), t, nt, i0, i1);
@@ -482,8 +479,7 @@ private:
   bool slabs_ = false;
   std::vector<uint8_t> need_;  ///< under pin: the cells whose deposit the force reads
   std::vector<uint8_t> need_planes_;  ///< depositNeededSlab()'s scratch, per slab
-  double bounds_[6] = {};  ///< the body's node bounds (lo, hi) at body version bounds_version_
-  long bounds_version_ = -1;
+  double bounds_[6] = {};  ///< the body's node bounds (lo, hi), for pin's reach
   bool deposit_split_ = false;  ///< the last deposit made the volumes alone (pin: the lanes follow)
   bool split_next_    = true;   ///< whether the next deposit is split (few cells needed last time)
   long memo_data_ = -1;  ///< bg.data_version the memos of substituted stresses were made with

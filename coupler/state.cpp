@@ -208,16 +208,18 @@ void Body::markWetted(const Background& bg) {
 }
 
 void Body::bounds(double lo[3], double hi[3]) const {
-  for (int d = 0; d < 3; ++d) {
-    lo[d] = INFINITY;
-    hi[d] = -INFINITY;
-  }
-  for (size_t i = 0; i < nodes(); ++i) {
-    for (int d = 0; d < 3; ++d) {
-      lo[d] = std::min(lo[d], x[3 * i + d]);
-      hi[d] = std::max(hi[d], x[3 * i + d]);
+  if (bounds_version != version) {
+    double* b = bounds_memo;
+    for (int d = 0; d < 3; ++d) b[d] = INFINITY, b[3 + d] = -INFINITY;
+    for (size_t i = 0; i < nodes(); ++i) {
+      for (int d = 0; d < 3; ++d) {
+        b[d]     = std::min(b[d], x[3 * i + d]);
+        b[3 + d] = std::max(b[3 + d], x[3 * i + d]);
+      }
     }
+    bounds_version = version;
   }
+  for (int d = 0; d < 3; ++d) lo[d] = bounds_memo[d], hi[d] = bounds_memo[3 + d];
 }
 
 double Body::volume() const {

@@ -118,13 +118,16 @@ struct Body {
 
   size_t nodes() const { return node_gid.size(); }
   size_t elems() const { return elem_gid.size(); }
+  mutable long bounds_version = -1;  ///< the version of bounds_memo (bounds())
+  mutable double bounds_memo[6] = {};
   /// Assemble from every rank's MESH message (or re-assemble the surface after erosion): global
   /// ids to body indices, connectivity, the surface (faces reported by two ranks are interior and
   /// dropped). Checks every id; throws wire::ProtocolError naming rank and array.
   void build(const std::vector<const wire::Message*>& meshes);
   /// Faces lying on a symmetry plane of the grid get no traction.
   void markWetted(const Background& bg);
-  /// Axis-aligned bounds of the current positions.
+  /// Axis-aligned bounds of the current positions, memoised per `version` (positions change
+  /// only with a new state or mesh, which bumps it).
   void bounds(double lo[3], double hi[3]) const;
   double volume() const;  ///< exact current volume (sum of hex8 volumes)
 };
