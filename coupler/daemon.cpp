@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <iterator>
 #include <chrono>
 #include <cstring>
@@ -890,8 +891,29 @@ void Daemon::assembleEuler(bool totals) {
                   x[1], x[2], when().c_str()));
       };
       // (a diagonal rank sends no cell_stress: its cell_stress_diagonal is tested as expanded)
-      for (const char* name : {"cell_stress", "cell_density", "cell_energy", "node_velocity"}) {
-        reject(name);
+      // The test in parts on the method's threads (the arrays, ~1 MB a step on the seed, come
+      // cold from the rank: two cores read them faster than one); the first bad value is then
+      // looked for serially (reject(), which fails the run).
+      static constexpr const char* kTested[] = {"cell_stress", "cell_density", "cell_energy",
+                                                "node_velocity"};
+      const wire::ArrayView* tested[4] = {};
+      for (int a = 0; a < 4; ++a) {
+        const wire::ArrayView* av = m.find(kTested[a]);
+        tested[a] = av && av->dtype == DType::F64 ? av : nullptr;
+      }
+      std::atomic<bool> any_bad{false};
+      method_->parallel([&](int part, int parts) {
+        const size_t p = static_cast<size_t>(part), np = static_cast<size_t>(parts);
+        bool ok = true;
+        for (const wire::ArrayView* av : tested) {
+          if (!av) continue;
+          const size_t n = av->count(), lo = n * p / np, hi = n * (p + 1) / np;
+          ok = ok && wire::allFinite(static_cast<const double*>(av->data) + lo, hi - lo);
+        }
+        if (!ok) any_bad.store(true, std::memory_order_relaxed);
+      });
+      if (any_bad.load(std::memory_order_relaxed)) {
+        for (const char* name : kTested) reject(name);
       }
       // (tested for finiteness above: firstNonFinite; a diagonal stress below)
       const auto stress = m.f64Checked(stress_name, {nc, diag ? 3u : 6u});

@@ -103,3 +103,61 @@ def test_non_finite_body_data_stops_the_run_naming_node_position_step_time(tmp_p
     assert f"({pos[0]:.6g}, {pos[1]:.6g}, {pos[2]:.6g}) m" in reason
     assert f"step {bad_step}" in reason and "t = " in reason
     assert codes[1] != 0  # euler was told to stop
+
+
+def test_non_finite_background_data_stops_the_run_naming_cell_position_step_time(tmp_path):
+    # the daemon's finiteness test of a background DATA (in parts on its threads, then the
+    # first bad value looked for): a small Python background beside the real coupler and
+    # celeris-lagrange sends a NaN stress component of one cell inside the body's window
+    from celeris import _core  # type: ignore[attr-defined]
+
+    scene = celeris.Scene.load(REPO / "configs" / "stability_slab.yaml").with_overrides(
+        {"scene.end_time": 1e-6, "coupling.threads": 2})
+    out = tmp_path / "nan_e"
+    out.mkdir()
+    scene_file = scene.save(out / "scene.yaml")
+    endpoint = f"ipc://{out / 'coupler.sock'}"
+    common = ["--scene", str(scene_file), "--out", str(out), "--endpoint", endpoint]
+    (out / "log").mkdir(exist_ok=True)
+    logs = [open(out / "log" / f"{n}.log", "w") for n in ("coupler", "lagrange")]
+    procs = [subprocess.Popen([str(executable(n))] + common, stdout=f, stderr=subprocess.STDOUT)
+             for n, f in zip(("coupler", "lagrange"), logs)]
+    n = [200, 1, 1]
+    cells, nodes = 200, 201 * 2 * 2
+    stress = np.zeros((cells, 6))
+    stress[:, :3] = -1e5
+    density, energy = np.full(cells, 1000.0), np.full(cells, 1e5)
+    velocity, mass = np.zeros((nodes, 3)), np.full(nodes, 1000.0 * 1e-12)
+    force, dmass, fraction = np.zeros(3 * nodes), np.zeros(nodes), np.zeros(cells)
+    p = _core.Participant("euler", str(scene_file), 0, 1, endpoint)
+    p.set_grid([0, 0, 0], n)
+    p.set_stable_time_step(5e-9)
+    for name, arr in (("cell_stress", stress), ("cell_density", density),
+                      ("node_velocity", velocity), ("cell_energy", energy), ("node_mass", mass)):
+        p.write_data(name, arr)
+    bad_cell, bad_step, error = 95, 4, ""  # cell 95 spans x = 9.5-9.6 mm: inside the body
+    try:
+        p.initialize()
+        while p.ongoing:
+            p.read_data("node_force", force)
+            p.read_data("node_mass_increment", dmass)
+            p.read_data("cell_artificial_fraction", fraction)
+            if p.step == bad_step:
+                stress[bad_cell, 1] = np.nan
+                p.write_data("cell_stress", stress)
+            p.advance(p.time_step)
+        p.finalize()
+    except _core.CommError as exc:
+        error = str(exc)
+    codes = [pr.wait(timeout=30) for pr in procs]
+    for f in logs:
+        f.close()
+    summary = json.loads((out / "log" / "coupler.summary.json").read_text())
+    reason = summary.get("reason", "")
+    print(f"coupler exit {codes[0]}, lagrange exit {codes[1]}; reason: {reason}; participant: {error}")
+    assert codes[0] == 1 and summary["status"] == "failed"
+    assert "non-finite cell_stress[1]" in reason
+    assert f"cell ({bad_cell}, 0, 0)" in reason
+    assert "(0.00955, 0, 0) m" in reason
+    assert "step " in reason and "t = " in reason
+    assert codes[1] != 0  # lagrange was told to stop
