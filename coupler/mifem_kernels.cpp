@@ -2014,14 +2014,16 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   // direction (second pass, with `planes`)
   const V4 wlo = {double(w.lo[0]), double(w.lo[1]), double(w.lo[2]), 0.0};
   // with the cache's `pending` table: whether the node box [r0, r1] (global, within this call's
-  // range) holds no node to locate, exactly (a summed-volume table of the pending nodes over the
-  // call's node box, (m0 + 1) (m1 + 1) (m2 + 1) entries with a zero first row, column and plane)
+  // range) holds no node to locate, exactly (a summed-volume table of the pending nodes over
+  // their own box [p_lo, p_hi] (global; built per pass), (m0 + 1) (m1 + 1) (m2 + 1) entries with
+  // a zero first row, column and plane; [r0, r1] clipped to that box first)
   int32_t* sum = nullptr;
-  const long m0 = nhi[0] - nlo[0] + 1, m01 = m0 * (nhi[1] - nlo[1] + 1);
-  const V4 first_node = {double(w.lo[0] + nlo[0]), double(w.lo[1] + nlo[1]),
-                         double(w.lo[2] + nlo[2]), 0.0};
+  long m0 = 0, m01 = 0;
+  V4 first_node = {0, 0, 0, 0}, p_hi = {0, 0, 0, 0};
   auto planesMissed = [&](V4 r0, V4 r1) {
     if (sum) {
+      r0 = max4(r0, first_node), r1 = min4(r1, p_hi);
+      if (anyLane3(r1 < r0)) return true;  // the box misses the pending nodes' box
       const V4 a = r0 - first_node, b = r1 - first_node + 1.0;  // table corners (integers)
       const long a0 = static_cast<long>(a[0]), b0 = static_cast<long>(b[0]);
       const long a1 = m0 * static_cast<long>(a[1]), b1 = m0 * static_cast<long>(b[1]);
@@ -2044,14 +2046,32 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
     // cache (most nodes located already)
     if (cache && cache->pending) {
       sum = cache->pending;
-      const long n1 = nhi[1] - nlo[1] + 1, n2 = nhi[2] - nlo[2] + 1;
+      // the pending nodes' box (local), then the table over it
+      long q0[3] = {nhi[0], nhi[1], nhi[2]}, q1[3] = {nlo[0] - 1, nlo[1] - 1, nlo[2] - 1};
+      for (long k = nlo[2]; k < nhi[2]; ++k)
+        for (long j = nlo[1]; j < nhi[1]; ++j) {
+          const double* sc = scratch + ny * j + nz * k;
+          long i0 = nhi[0], i1 = nlo[0] - 1;
+          for (long i = nlo[0]; i < nhi[0]; ++i) {
+            if (sc[i] > 0) i0 = std::min(i0, i), i1 = i;
+          }
+          if (i1 < i0) continue;
+          q0[0] = std::min(q0[0], i0), q1[0] = std::max(q1[0], i1);
+          q0[1] = std::min(q0[1], j), q1[1] = j;
+          q0[2] = std::min(q0[2], k), q1[2] = k;
+        }
+      if (q1[0] < q0[0]) break;  // none left (pending counts them: not reached)
+      m0 = q1[0] - q0[0] + 2, m01 = m0 * (q1[1] - q0[1] + 2);
+      first_node = V4{double(w.lo[0] + q0[0]), double(w.lo[1] + q0[1]), double(w.lo[2] + q0[2]), 0.0};
+      p_hi = V4{double(w.lo[0] + q1[0]), double(w.lo[1] + q1[1]), double(w.lo[2] + q1[2]), 0.0};
+      const long n1 = q1[1] - q0[1] + 2, n2 = q1[2] - q0[2] + 2;
       std::fill(sum, sum + m0 * n1, 0);  // the zero first plane
       for (long k = 1; k < n2; ++k) {
         int32_t* Sk = sum + m01 * k;
         std::fill(Sk, Sk + m0, 0);  // the zero first row
         for (long j = 1; j < n1; ++j) {
           int32_t* S = Sk + m0 * j;
-          const double* sc = scratch + ny * (nlo[1] + j - 1) + nz * (nlo[2] + k - 1) + nlo[0];
+          const double* sc = scratch + ny * (q0[1] + j - 1) + nz * (q0[2] + k - 1) + q0[0];
           S[0] = 0;
           int32_t row = 0;  // this row's pending nodes so far, plus the table below and behind
           for (long i = 1; i < m0; ++i) {
