@@ -1709,6 +1709,21 @@ inline bool anyLane3(V4i m) {
 #endif
 }
 inline double sumAbs3(V4 d) { return std::fabs(d[0]) + std::fabs(d[1]) + std::fabs(d[2]); }
+/// whether any lane of a comparison's mask is set
+inline bool anyLane4(V4i m) {
+#if defined(__AVX__)
+  return __builtin_ia32_movmskpd256(__builtin_bit_cast(V4, m)) != 0;
+#else
+  return (m[0] | m[1] | m[2] | m[3]) != 0;
+#endif
+}
+/// v, opaque to the optimiser: a product passed through it is not contracted into an FMA
+[[gnu::always_inline]] inline V4 opaque(V4 v) {
+#if defined(__FMA__)
+  asm("" : "+x"(v));
+#endif
+  return v;
+}
 
 /// The inverse of a trilinear hex's map by the chord method: its Jacobian at the centre J0
 /// (the columns c[1..3]) inverted once per element, then per point
@@ -1818,6 +1833,76 @@ struct ElementMaps {
     if (dd <= snap2) dd = 0;
     return true;
   }
+  /// clampedPoint() for up to 4 nodes at once in vector lanes (SoA: X, Y, Z the nodes' x, y,
+  /// z; the element's coefficients broadcast), for an element with the chord inverse: each
+  /// lane the same operations as chordIterate() and clampedPoint() on its node, written as the
+  /// same expression trees so that the same products are contracted into FMAs (and those that
+  /// are not, the squared distance's, kept apart by opaque()), with the same exits per lane (a
+  /// lane that converged, failed or needs Newton is frozen). Out: `hit` the lanes of `live`
+  /// inside within the snap (clamped point xi, the velocity there vc), `newton` those that the
+  /// chord hands over to inverseMap() (for clampedPoint() one by one); the others are outside
+  /// or fail.
+  [[gnu::always_inline]] void clampedLanes(V4 X, V4 Y, V4 Z, V4i live, double snap2, V4i& hit,
+                                           V4i& newton, V4* vc) const noexcept {
+    // lanes the optimiser may not know to be equal: it would compute their products once,
+    // as scalars, and then not contract them as in chordIterate()
+    X = opaque(X), Y = opaque(Y), Z = opaque(Z);
+    const V4* c = XP.c;
+    const HexInverse& h = inv;
+    const V4 four = {4, 4, 4, 4};
+    const V4i none = {0, 0, 0, 0};
+    // xi_1 = 0 + d, d = adj(c0 - x) inv
+    const V4 f0 = c[0][0] - X, f1 = c[0][1] - Y, f2 = c[0][2] - Z;
+    V4 d[3], xi[3];
+    for (int q = 0; q < 3; ++q) {
+      d[q]  = (f0 * h.k0[q] + f1 * h.k1[q] + f2 * h.k2[q]) * h.inv;
+      xi[q] = d[q] + 0.0;
+    }
+    const V4i ok = live & (abs4(xi[0]) < four) & (abs4(xi[1]) < four) & (abs4(xi[2]) < four);
+    V4 step = abs4(d[0]) + abs4(d[1]) + abs4(d[2]);
+    V4i conv = XP.affine ? ok : ok & (step < 1e-12);
+    V4i act  = ok & ~conv;
+    newton   = none;
+    const V4 xl[3] = {xi[0], xi[1], xi[2]};
+    const V4* g = h.g;
+    for (int it = 1; it < 8 && anyLane4(act); ++it) {
+      const V4 r = xi[0], s = xi[1], t = xi[2], rs = r * s;
+      const V4 st = s * t, rt = r * t, rst = rs * t;
+      V4 nx[3];
+      for (int q = 0; q < 3; ++q) {
+        nx[q] = xl[q] - ((rs * g[0][q] + st * g[1][q]) + (rt * g[2][q] + rst * g[3][q]));
+      }
+      const V4 next = abs4(nx[0] - xi[0]) + abs4(nx[1] - xi[1]) + abs4(nx[2] - xi[2]);
+      const V4i good = (abs4(nx[0]) < four) & (abs4(nx[1]) < four) & (abs4(nx[2]) < four) &
+                       (next < 0.25 * step);
+      newton |= act & ~good;
+      act &= good;
+      for (int q = 0; q < 3; ++q) xi[q] = act ? nx[q] : xi[q];
+      const V4i done = act & (next < 1e-12) & ((next < 1e-15) | (next * next < 1e-15 * (step - next)));
+      conv |= done;
+      act &= ~done;
+      step = act ? next : step;
+    }
+    newton |= act;  // more than 7 steps
+    // clampedPoint(): the clamp, the point there, the squared distance and the snap
+    const V4 one = {1, 1, 1, 1};
+    for (int q = 0; q < 3; ++q) xi[q] = xi[q] > one ? one : xi[q], xi[q] = xi[q] < -one ? -one : xi[q];
+    const V4 r = xi[0], s = xi[1], t = xi[2];
+    const V4 xn[3] = {X, Y, Z};
+    V4 dd2[3];
+    for (int q = 0; q < 3; ++q) {
+      const V4 dx = (c[0][q] + r * (c[1][q] + s * c[4][q]) + s * c[2][q] +
+                     t * (c[3][q] + s * c[5][q] + r * (c[6][q] + s * c[7][q]))) - xn[q];
+      dd2[q] = opaque(dx * dx);  // dot3(): its products are not contracted
+    }
+    const V4 dd = dd2[0] + dd2[1] + dd2[2];
+    hit = conv & (dd <= snap2);
+    const V4* u = VP.c;
+    for (int q = 0; q < 3; ++q) {
+      vc[q] = u[0][q] + r * (u[1][q] + s * u[4][q]) + s * u[2][q] +
+              t * (u[3][q] + s * u[5][q] + r * (u[6][q] + s * u[7][q]));
+    }
+  }
 };
 }  // namespace
 
@@ -1891,78 +1976,135 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   int32_t* hint    = cache ? cache->elem : nullptr;
   uint8_t* made    = nullptr;  // cache->formed, zeroed at the first hint tried
   ElementMaps* maps = nullptr;
+  // the hinted nodes of a node column (i, j0..j0 + 3, k) by element, those of one element in
+  // vector lanes (ElementMaps::clampedLanes(); a lone node and the chord's hand-overs to Newton
+  // by clampedPoint()): per node the same bits either way
+  const bool lanes = cache && cache->lanes;
+  long laned = 0, handed = 0;  // cache->laned, handed
+  auto located = [&](long n, double v0, double v1, double v2) {  // inside its hinted element
+    scratch[n] = 0;
+    weight[n]  = 1.0;  // step 3's
+    --pending;
+    ++hits;
+    target[3 * n] = v0, target[3 * n + 1] = v1, target[3 * n + 2] = v2;
+  };
+  auto tryHint = [&](const ElementMaps& m, long n, V4 xn) {
+    V4 xi;
+    double dd;
+    if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
+      const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
+      located(n, vc[0], vc[1], vc[2]);
+    }
+  };
   for (long k = nlo[2]; k < nhi[2]; ++k) {
     const long gk  = w.lo[2] + k;
     const long ka  = k > 0 ? k - 1 : k, kb = k < w.nc[2] ? k : k - 1;  // the cell planes
-    for (long j = nlo[1]; j < nhi[1]; ++j) {
-      const long gj = w.lo[1] + j, row = ny * j + nz * k;
-      const long ja = j > 0 ? j - 1 : j, jb = j < w.nc[1] ? j : j - 1;  // the cell rows
-      const double* f0 = w.fraction + sy * ja + sz * ka;
-      const double* f1 = w.fraction + sy * jb + sz * ka;
-      const double* f2 = w.fraction + sy * ja + sz * kb;
-      const double* f3 = w.fraction + sy * jb + sz * kb;
-      const double yn = g.lower[1] + gj * g.h[1], zn = g.lower[2] + gk * g.h[2];
-      auto cellOn = [&](long c) {  // cell c of the four rows, c in [0, nc[0])
-        return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
-      };
-      // the row's flags (scratch), branch-free (weight and target: in the search or step 3)
-      long on_row = 0, i = nlo[0];
-      const long ie = std::min(nhi[0], w.nc[0]);
-      if (i == 0) {
-        const bool on = cellOn(0);
-        scratch[row] = on ? INFINITY : -1.0, on_row += on, i = 1;
+    const double zn = g.lower[2] + gk * g.h[2];
+    for (long j0 = nlo[1]; j0 < nhi[1]; j0 += 4) {
+      const int nb = static_cast<int>(std::min(4L, nhi[1] - j0));
+      long rows[4];
+      double yr[4];
+      for (int b = 0; b < nb; ++b) {
+        const long j = j0 + b, gj = w.lo[1] + j, row = ny * j + nz * k;
+        const long ja = j > 0 ? j - 1 : j, jb = j < w.nc[1] ? j : j - 1;  // the cell rows
+        const double* f0 = w.fraction + sy * ja + sz * ka;
+        const double* f1 = w.fraction + sy * jb + sz * ka;
+        const double* f2 = w.fraction + sy * ja + sz * kb;
+        const double* f3 = w.fraction + sy * jb + sz * kb;
+        rows[b] = row, yr[b] = g.lower[1] + gj * g.h[1];
+        auto cellOn = [&](long c) {  // cell c of the four rows, c in [0, nc[0])
+          return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
+        };
+        // the row's flags (scratch), branch-free (weight and target: in the search or step 3)
+        long on_row = 0, i = nlo[0];
+        const long ie = std::min(nhi[0], w.nc[0]);
+        if (i == 0) {
+          const bool on = cellOn(0);
+          scratch[row] = on ? INFINITY : -1.0, on_row += on, i = 1;
+        }
+        for (; i < ie; ++i) {
+          const bool on = cellOn(i - 1) | cellOn(i);
+          scratch[row + i] = on ? INFINITY : -1.0;
+          on_row += on;
+        }
+        if (i < nhi[0]) {  // the last node, i = nc[0]
+          const bool on = cellOn(i - 1);
+          scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
+        }
+        pending += on_row;
       }
-      for (; i < ie; ++i) {
-        const bool on = cellOn(i - 1) | cellOn(i);
-        scratch[row + i] = on ? INFINITY : -1.0;
-        on_row += on;
-      }
-      if (i < nhi[0]) {  // the last node, i = nc[0]
-        const bool on = cellOn(i - 1);
-        scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
-      }
-      pending += on_row;
       for (long i = nlo[0]; i < nhi[0]; ++i) {
-        const long n = row + i;
-        if (!(scratch[n] > 0)) {  // not to locate: its final values (step 3's)
-          weight[n] = 0.0;
-          target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
-          if (hint) hint[n] = -1;
-          continue;
+        long nd[4];
+        int32_t el[4];
+        double yl[4];
+        int nl = 0;  // the column's hinted nodes
+        for (int b = 0; b < nb; ++b) {
+          const long n = rows[b] + i;
+          if (!(scratch[n] > 0)) {  // not to locate: its final values (step 3's)
+            weight[n] = 0.0;
+            target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
+            if (hint) hint[n] = -1;
+            continue;
+          }
+          if (!hint) continue;
+          const int32_t e = hint[n];  // negative: past the mesh as unsigned
+          if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
+          if (!made) {
+            made = cache->formed;
+            std::fill(made, made + n_elem, 0);
+            maps = reinterpret_cast<ElementMaps*>(
+                (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+                ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
+          }
+          if (!made[e]) {
+            maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+            made[e] = 1;
+          }
+          nd[nl] = n, el[nl] = e, yl[nl] = yr[b], ++nl;
         }
-        if (!hint) continue;
-        const int32_t e = hint[n];  // negative: past the mesh as unsigned
-        if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
-        if (!made) {
-          made = cache->formed;
-          std::fill(made, made + n_elem, 0);
-          maps = reinterpret_cast<ElementMaps*>(
-              (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
-              ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
-        }
-        ElementMaps& m = maps[e];
-        if (!made[e]) {
-          m.form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
-          made[e] = 1;
-        }
+        if (nl == 0) continue;
         const long gi = w.lo[0] + i;
-        const V4 xn = {g.lower[0] + gi * g.h[0], yn, zn, 0.0};
-        V4 xi;
-        double dd;
-        if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
-          scratch[n] = 0;
-          weight[n]  = 1.0;  // step 3's
-          --pending;
-          ++hits;
-          const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
-          for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+        const double xg = g.lower[0] + gi * g.h[0];
+        while (nl > 0) {
+          // the nodes hinted to el[0] (in lanes), the others kept for the next round
+          const int32_t e = el[0];
+          const ElementMaps& m = maps[e];
+          long ln[4];
+          double ly[4];
+          int nv = 0, nr = 0;
+          for (int q = 0; q < nl; ++q) {
+            if (el[q] == e) {
+              ln[nv] = nd[q], ly[nv] = yl[q], ++nv;
+            } else {
+              nd[nr] = nd[q], el[nr] = el[q], yl[nr] = yl[q], ++nr;
+            }
+          }
+          nl = nr;
+          if (nv == 1 || !lanes || !m.inv.ok || !m.inv.chord) {
+            for (int q = 0; q < nv; ++q) tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
+            continue;
+          }
+          const V4 Y = {ly[0], ly[1], nv > 2 ? ly[2] : ly[0], nv > 3 ? ly[3] : ly[0]};
+          const V4i live = {-1, -1, nv > 2 ? -1L : 0L, nv > 3 ? -1L : 0L};
+          V4i hit, newton;
+          V4 vc[3];
+          m.clampedLanes(V4{xg, xg, xg, xg}, Y, V4{zn, zn, zn, zn}, live, snap2, hit, newton, vc);
+          laned += nv;
+          for (int q = 0; q < nv; ++q) {
+            handed += newton[q] != 0;
+            if (hit[q]) {
+              located(ln[q], vc[0][q], vc[1][q], vc[2][q]);
+            } else if (newton[q]) {
+              tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
+            }
+          }
         }
       }
     }
   }
   // every node of the call has its final values when none is left to locate (the seed's steady
   // state: all inside their hinted element): no search, no step 3
-  if (cache) cache->hits += hits;
+  if (cache) cache->hits += hits, cache->laned += laned, cache->handed += handed;
   if (pending == 0) return;
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each

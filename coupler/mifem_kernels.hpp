@@ -327,6 +327,11 @@ struct PinCache {
   /// test otherwise)
   int32_t* pending = nullptr;
   long hits       = 0;        ///< out: the call's nodes located in their hinted element
+  /// the hinted nodes of one element up to 4 at a time in vector lanes (false: one by one; the
+  /// same bits, for the tests)
+  bool lanes = true;
+  long laned  = 0;  ///< out: of the hinted nodes, those solved in vector lanes
+  long handed = 0;  ///< out: of those, the lanes the chord handed over to Newton
 };
 
 /// Bytes of PinCache::maps for a body of n_elem elements.

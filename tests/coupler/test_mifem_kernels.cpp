@@ -1498,7 +1498,8 @@ void depositInto(const GridGeom& g, WindowView& w, const BoxMesh& m, const uint8
 long pinParts(Workers& pool, int parts, int axis, const GridGeom& g, const WindowView& w,
               const BoxMesh& m, const uint8_t* alive, const std::vector<double>& v,
               const std::vector<double>& a, double vs, std::vector<double>& wgt,
-              std::vector<double>& tgt, int32_t* hint) {
+              std::vector<double>& tgt, int32_t* hint, bool lanes = true,
+              long* laned = nullptr, long* handed = nullptr) {
   const long nn = w.nodes(), np = w.nn[0] + w.nn[1] + w.nn[2];
   wgt.assign(nn, 7.0), tgt.assign(3 * nn, 7.0);
   std::vector<double> scratch(nn, 7.0), planes(parts * np, 7.0);
@@ -1513,13 +1514,18 @@ long pinParts(Workers& pool, int parts, int axis, const GridGeom& g, const Windo
     if (t >= parts) return;
     cache[t] = PinCache{hint, formed.data() + t * m.elems(), maps.data() + t * mapw,
                         pending.data() + t * ns};
+    cache[t].lanes = lanes;
     interfaceVelocityNodes(g, w, axis, n * t / parts, n * (t + 1) / parts, m.elems(),
                            m.hex.data(), alive, m.x.data(), v.data(), a.data(), vs, wgt.data(),
                            tgt.data(), scratch.data(), planes.data() + t * np,
                            hint ? &cache[t] : nullptr);
   });
   long hits = 0;
-  for (const auto& c : cache) hits += c.hits;
+  for (const auto& c : cache) {
+    hits += c.hits;
+    if (laned) *laned += c.laned;
+    if (handed) *handed += c.handed;
+  }
   return hits;
 }
 
@@ -1881,4 +1887,86 @@ TEST(MifemKernels, PinHintsAreCheckedBeforeUse) {
   EXPECT_EQ(hits2, std::count_if(hf.begin(), hf.end(), [](int32_t e) { return e >= 0; }));
   EXPECT_EQ(dw, 0.0);
   EXPECT_LT(dt, 1e-13);
+}
+
+TEST(MifemKernels, PinHintsInVectorLanesGiveTheNodeByNodeBits) {
+  // The hinted nodes of one element are solved up to 4 at a time in vector lanes (a node column
+  // along y): a body whose elements span 6 node rows in y, moving 0.17 cell per step (nodes
+  // leave their hinted element) and jumping 1.5 elements in x every third step from step 6 (and
+  // back the step after: the hints stale), parallelepipeds first, then twisted, bent and in
+  // the hourglass mode (the chord's iteration counts differ between the nodes of an element:
+  // in about half of the 4-node groups; the hinted nodes far outside their element, after a
+  // jump, handed from the chord to Newton), the last steps beyond the chord's rate bound
+  // (Newton only); the velocity an affine field. Every step, each variant from its own hints
+  // of the step before: the lanes (serial, and in three parts along y, which regroups the
+  // columns) against the node-by-node path: the same weights, targets and hints, bitwise; and
+  // every node inside (weight 1) has the field's value at the node.
+  const GridGeom g = grid();
+  const double lo[3] = {-0.43, -0.61, -0.22}, hi[3] = {0.37, 0.59, 0.24};
+  const BoxMesh ref(lo, hi, 4, 2, 2);
+  const double A[3][3] = {{1.5, -2.0, 0.4}, {0.7, -1.1, 2.2}, {-0.3, 0.9, 1.3}};
+  const double b[3] = {-3.0, 6.0, 1.5}, acc[3] = {-2e2, 4e2, 1e3}, vs = 2e-4;
+  Workers pool(3);
+  const long wlo[3] = {0, 0, 0}, whi[3] = {20, 16, 12};
+  std::vector<int32_t> h0, h1, h3;  // node by node, lanes serial, lanes in three parts
+  long laned = 0, handed = 0, hits_total = 0, inside_total = 0, n_diff = 0;
+  double worst = 0;
+  for (int s = 0; s < 23; ++s) {
+    const double distortion = s < 3 ? 0.0 : s < 20 ? 0.002 * std::min(s - 2, 5) : 0.03;
+    BoxMesh m = ref;
+    for (size_t i = 0; i < m.nodes(); ++i) {
+      double* p = &m.x[3 * i];
+      const double th = 2.5 * distortion * p[2] + 0.01 * s, c = std::cos(th), sn = std::sin(th);
+      const double x0 = p[0], y0 = p[1];
+      p[0] = c * x0 - sn * y0 + 0.014 * s + (s >= 6 && s % 3 == 0) * 0.3;
+      p[1] = sn * x0 + c * y0 - 0.009 * s;
+      p[2] += distortion * (0.9 * (x0 * x0 + 0.3 * y0 * y0) - 0.05) + 0.003 * s;
+      // the hourglass mode (nodes alternately in and out: rst in every element), whose chord
+      // rate grows as |xi|^2 outside the element
+      const long ni = i % 5, nj = (i / 5) % 3, nk = i / 15;
+      const double hg = ((ni + nj + nk) % 2 ? 1.0 : -1.0) * 0.8 * distortion;
+      p[0] += hg * 0.1, p[1] += hg * 0.05, p[2] += hg * 0.07;
+    }
+    std::vector<double> v, a;
+    affineVelocity(m, A, b, acc, v, a);
+    SubWin sw(wlo, whi);
+    depositInto(g, sw.w, m, nullptr, v, a);
+    const long nn = sw.w.nodes();
+    if (s == 0) h0.assign(nn, -1), h1.assign(nn, -1), h3.assign(nn, -1);
+    std::vector<double> w0, t0, w1, t1, w3, t3;
+    const long hits0 = pinParts(pool, 1, 0, g, sw.w, m, nullptr, v, a, vs, w0, t0, h0.data(), false);
+    const long hits1 = pinParts(pool, 1, 0, g, sw.w, m, nullptr, v, a, vs, w1, t1, h1.data(), true,
+                                &laned, &handed);
+    const long hits3 = pinParts(pool, 3, 1, g, sw.w, m, nullptr, v, a, vs, w3, t3, h3.data());
+    long dw, dt;
+    maxAbsDiff(w1, w0, &dw), maxAbsDiff(t1, t0, &dt);
+    n_diff += dw + dt;
+    EXPECT_TRUE(sameBits(w1, w0) && sameBits(t1, t0)) << "step " << s;
+    EXPECT_TRUE(sameBits(w3, w0) && sameBits(t3, t0)) << "step " << s;
+    EXPECT_EQ(h1, h0) << "step " << s;
+    EXPECT_EQ(h3, h0) << "step " << s;
+    EXPECT_EQ(hits1, hits0);
+    EXPECT_EQ(hits3, hits0);
+    long inside = 0;
+    for (long n = 0; n < nn; ++n) {
+      if (w0[n] != 1.0) continue;
+      ++inside;
+      const long li = n % sw.w.nn[0], lj = (n / sw.w.nn[0]) % sw.w.nn[1];
+      const long lk = n / (sw.w.nn[0] * sw.w.nn[1]);
+      const double xn[3] = {g.lower[0] + li * g.h[0], g.lower[1] + lj * g.h[1],
+                            g.lower[2] + lk * g.h[2]};
+      for (int d = 0; d < 3; ++d) {
+        const double e = b[d] + A[d][0] * xn[0] + A[d][1] * xn[1] + A[d][2] * xn[2] + vs * acc[d];
+        worst = std::max(worst, std::abs(t0[3 * n + d] - e));
+      }
+    }
+    if (s > 0) hits_total += hits1, inside_total += inside;
+  }
+  std::printf("pin hints in lanes: %ld values differ; %ld of %ld inside nodes located by their "
+              "hint, %ld of them in lanes, %ld lanes handed to Newton; target error %.2e m/s\n",
+              n_diff, hits_total, inside_total, laned, handed, worst);
+  EXPECT_GT(laned, hits_total / 2);
+  EXPECT_GT(handed, 100);
+  EXPECT_GT(inside_total - hits_total, 50);  // nodes that left their element
+  EXPECT_LT(worst, 1e-9);
 }
