@@ -1717,6 +1717,22 @@ inline bool anyLane4(V4i m) {
   return (m[0] | m[1] | m[2] | m[3]) != 0;
 #endif
 }
+/// the lanes of a comparison's mask as the low 4 bits
+inline int movmsk4(V4i m) {
+#if defined(__AVX__)
+  return __builtin_ia32_movmskpd256(__builtin_bit_cast(V4, m));
+#else
+  return (m[0] != 0) | (m[1] != 0) << 1 | (m[2] != 0) << 2 | (m[3] != 0) << 3;
+#endif
+}
+/// a b + c rounded once where the target has FMA (what GCC contracts a b + c into there)
+[[gnu::always_inline]] inline V4 fma4(V4 a, V4 b, V4 c) {
+#if defined(__FMA__)
+  return _mm256_fmadd_pd(a, b, c);
+#else
+  return a * b + c;
+#endif
+}
 /// v, opaque to the optimiser: a product passed through it is not contracted into an FMA
 [[gnu::always_inline]] inline V4 opaque(V4 v) {
 #if defined(__FMA__)
@@ -1835,27 +1851,24 @@ struct ElementMaps {
   }
   /// clampedPoint() for up to 4 nodes at once in vector lanes (SoA: X, Y, Z the nodes' x, y,
   /// z; the element's coefficients broadcast), for an element with the chord inverse: each
-  /// lane the same operations as chordIterate() and clampedPoint() on its node, written as the
-  /// same expression trees so that the same products are contracted into FMAs (and those that
-  /// are not, the squared distance's, kept apart by opaque()), with the same exits per lane (a
-  /// lane that converged, failed or needs Newton is frozen). Out: `hit` the lanes of `live`
-  /// inside within the snap (clamped point xi, the velocity there vc), `newton` those that the
-  /// chord hands over to inverseMap() (for clampedPoint() one by one); the others are outside
-  /// or fail.
+  /// lane the same operations as chordIterate() and clampedPoint() on its node, with the FMAs
+  /// GCC forms there written out (fma4(); the squared distance's products, which it does not
+  /// contract, kept apart by opaque()), and the same exits per lane (a lane that converged,
+  /// failed or needs Newton is frozen). Out (lane masks): `hit` the lanes of `live` inside
+  /// within the snap, the velocity there in vc; `newton` those the chord hands over to
+  /// inverseMap() (for clampedPoint() one by one); the others are outside or fail.
   [[gnu::always_inline]] void clampedLanes(V4 X, V4 Y, V4 Z, V4i live, double snap2, V4i& hit,
                                            V4i& newton, V4* vc) const noexcept {
-    // lanes the optimiser may not know to be equal: it would compute their products once,
-    // as scalars, and then not contract them as in chordIterate()
-    X = opaque(X), Y = opaque(Y), Z = opaque(Z);
     const V4* c = XP.c;
     const HexInverse& h = inv;
     const V4 four = {4, 4, 4, 4};
     const V4i none = {0, 0, 0, 0};
-    // xi_1 = 0 + d, d = adj(c0 - x) inv
-    const V4 f0 = c[0][0] - X, f1 = c[0][1] - Y, f2 = c[0][2] - Z;
+    auto b4 = [](double s) { return V4{s, s, s, s}; };
+    // xi_1 = d + 0, d = adj(c0 - x) inv = fma(f2, k2, fma(f0, k0, f1 k1)) inv
+    const V4 f0 = b4(c[0][0]) - X, f1 = b4(c[0][1]) - Y, f2 = b4(c[0][2]) - Z;
     V4 d[3], xi[3];
     for (int q = 0; q < 3; ++q) {
-      d[q]  = (f0 * h.k0[q] + f1 * h.k1[q] + f2 * h.k2[q]) * h.inv;
+      d[q]  = fma4(f2, b4(h.k2[q]), fma4(f0, b4(h.k0[q]), f1 * b4(h.k1[q]))) * b4(h.inv);
       xi[q] = d[q] + 0.0;
     }
     const V4i ok = live & (abs4(xi[0]) < four) & (abs4(xi[1]) < four) & (abs4(xi[2]) < four);
@@ -1863,45 +1876,50 @@ struct ElementMaps {
     V4i conv = XP.affine ? ok : ok & (step < 1e-12);
     V4i act  = ok & ~conv;
     newton   = none;
-    const V4 xl[3] = {xi[0], xi[1], xi[2]};
-    const V4* g = h.g;
-    for (int it = 1; it < 8 && anyLane4(act); ++it) {
-      const V4 r = xi[0], s = xi[1], t = xi[2], rs = r * s;
-      const V4 st = s * t, rt = r * t, rst = rs * t;
-      V4 nx[3];
-      for (int q = 0; q < 3; ++q) {
-        nx[q] = xl[q] - ((rs * g[0][q] + st * g[1][q]) + (rt * g[2][q] + rst * g[3][q]));
+    if (anyLane4(act)) {
+      const V4 xl[3] = {xi[0], xi[1], xi[2]};
+      const V4* g = h.g;
+      for (int it = 1; it < 8; ++it) {
+        // nx = xl - (fma(rt, g2, rst g3) + fma(rs, g0, st g1))
+        const V4 r = xi[0], s = xi[1], t = xi[2], rs = r * s;
+        const V4 st = s * t, rt = r * t, rst = t * rs;
+        V4 nx[3];
+        for (int q = 0; q < 3; ++q) {
+          nx[q] = xl[q] - (fma4(rt, b4(g[2][q]), rst * b4(g[3][q])) +
+                           fma4(rs, b4(g[0][q]), st * b4(g[1][q])));
+        }
+        const V4 next = abs4(nx[0] - xi[0]) + abs4(nx[1] - xi[1]) + abs4(nx[2] - xi[2]);
+        const V4i good = (abs4(nx[0]) < four) & (abs4(nx[1]) < four) & (abs4(nx[2]) < four) &
+                         (next < 0.25 * step);
+        newton |= act & ~good;
+        act &= good;
+        for (int q = 0; q < 3; ++q) xi[q] = act ? nx[q] : xi[q];
+        const V4i done =
+            act & (next < 1e-12) & ((next < 1e-15) | (next * next < 1e-15 * (step - next)));
+        conv |= done;
+        act &= ~done;
+        if (!anyLane4(act)) break;
+        step = act ? next : step;
       }
-      const V4 next = abs4(nx[0] - xi[0]) + abs4(nx[1] - xi[1]) + abs4(nx[2] - xi[2]);
-      const V4i good = (abs4(nx[0]) < four) & (abs4(nx[1]) < four) & (abs4(nx[2]) < four) &
-                       (next < 0.25 * step);
-      newton |= act & ~good;
-      act &= good;
-      for (int q = 0; q < 3; ++q) xi[q] = act ? nx[q] : xi[q];
-      const V4i done = act & (next < 1e-12) & ((next < 1e-15) | (next * next < 1e-15 * (step - next)));
-      conv |= done;
-      act &= ~done;
-      step = act ? next : step;
+      newton |= act;  // more than 7 steps
     }
-    newton |= act;  // more than 7 steps
-    // clampedPoint(): the clamp, the point there, the squared distance and the snap
+    // clampedPoint(): the clamp, the point there (TrilinearPoly::at()), the squared distance
+    // and the snap
     const V4 one = {1, 1, 1, 1};
-    for (int q = 0; q < 3; ++q) xi[q] = xi[q] > one ? one : xi[q], xi[q] = xi[q] < -one ? -one : xi[q];
+    for (int q = 0; q < 3; ++q) {
+      xi[q] = xi[q] > one ? one : xi[q], xi[q] = xi[q] < -one ? -one : xi[q];
+    }
     const V4 r = xi[0], s = xi[1], t = xi[2];
-    const V4 xn[3] = {X, Y, Z};
-    V4 dd2[3];
-    for (int q = 0; q < 3; ++q) {
-      const V4 dx = (c[0][q] + r * (c[1][q] + s * c[4][q]) + s * c[2][q] +
-                     t * (c[3][q] + s * c[5][q] + r * (c[6][q] + s * c[7][q]))) - xn[q];
-      dd2[q] = opaque(dx * dx);  // dot3(): its products are not contracted
-    }
-    const V4 dd = dd2[0] + dd2[1] + dd2[2];
+    // at(): fma(t, fma(r, fma(s, c7, c6), fma(s, c5, c3)), fma(s, c2, fma(r, fma(s, c4, c1), c0)))
+    auto at = [&](const V4* p, int q) {
+      const V4 lo = fma4(s, b4(p[2][q]), fma4(r, fma4(s, b4(p[4][q]), b4(p[1][q])), b4(p[0][q])));
+      const V4 hi = fma4(r, fma4(s, b4(p[7][q]), b4(p[6][q])), fma4(s, b4(p[5][q]), b4(p[3][q])));
+      return fma4(t, hi, lo);
+    };
+    const V4 dx = at(c, 0) - X, dy = at(c, 1) - Y, dz = at(c, 2) - Z;
+    const V4 dd = opaque(dx * dx) + opaque(dy * dy) + opaque(dz * dz);  // dot3(): not contracted
     hit = conv & (dd <= snap2);
-    const V4* u = VP.c;
-    for (int q = 0; q < 3; ++q) {
-      vc[q] = u[0][q] + r * (u[1][q] + s * u[4][q]) + s * u[2][q] +
-              t * (u[3][q] + s * u[5][q] + r * (u[6][q] + s * u[7][q]));
-    }
+    for (int q = 0; q < 3; ++q) vc[q] = at(VP.c, q);
   }
 };
 }  // namespace
@@ -2065,6 +2083,43 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         if (nl == 0) continue;
         const long gi = w.lo[0] + i;
         const double xg = g.lower[0] + gi * g.h[0];
+        // lanes: nodes ln of element m at y = Y (live lanes: the first nv)
+        auto inLanes = [&](const ElementMaps& m, V4 Y, V4i live, int nv, const long* ln) {
+          V4i hit, newton;
+          V4 vc[3];
+          m.clampedLanes(V4{xg, xg, xg, xg}, Y, V4{zn, zn, zn, zn}, live, snap2, hit, newton, vc);
+          const int hm = movmsk4(hit), nm = movmsk4(newton);
+          laned += nv, handed += __builtin_popcount(nm);
+          if (hm == 15) {  // all 4 inside: the targets by pairs (x, y) and z
+            pending -= 4, hits += 4;
+            const V4 lo = __builtin_shuffle(vc[0], vc[1], V4i{0, 4, 2, 6});  // x0 y0 x2 y2
+            const V4 hi = __builtin_shuffle(vc[0], vc[1], V4i{1, 5, 3, 7});  // x1 y1 x3 y3
+            const V4 p[4] = {lo, hi, __builtin_shuffle(lo, V4i{2, 3, 0, 1}),
+                             __builtin_shuffle(hi, V4i{2, 3, 0, 1})};
+            for (int q = 0; q < 4; ++q) {
+              const long n = ln[q];
+              scratch[n] = 0, weight[n] = 1.0;
+              std::memcpy(target + 3 * n, &p[q], 2 * sizeof(double));
+              target[3 * n + 2] = vc[2][q];
+            }
+            return;
+          }
+          for (int q = 0; q < nv; ++q) {
+            if (hm >> q & 1) {
+              located(ln[q], vc[0][q], vc[1][q], vc[2][q]);
+            } else if (nm >> q & 1) {
+              tryHint(m, ln[q], V4{xg, Y[q], zn, 0.0});
+            }
+          }
+        };
+        if (nl == 4 && el[1] == el[0] && el[2] == el[0] && el[3] == el[0] && lanes) {
+          // the common case: the column's 4 nodes in one element
+          const ElementMaps& m = maps[el[0]];
+          if (m.inv.ok && m.inv.chord) {
+            inLanes(m, V4{yr[0], yr[1], yr[2], yr[3]}, V4i{-1, -1, -1, -1}, 4, nd);
+            continue;
+          }
+        }
         while (nl > 0) {
           // the nodes hinted to el[0] (in lanes), the others kept for the next round
           const int32_t e = el[0];
@@ -2084,20 +2139,8 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             for (int q = 0; q < nv; ++q) tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
             continue;
           }
-          const V4 Y = {ly[0], ly[1], nv > 2 ? ly[2] : ly[0], nv > 3 ? ly[3] : ly[0]};
-          const V4i live = {-1, -1, nv > 2 ? -1L : 0L, nv > 3 ? -1L : 0L};
-          V4i hit, newton;
-          V4 vc[3];
-          m.clampedLanes(V4{xg, xg, xg, xg}, Y, V4{zn, zn, zn, zn}, live, snap2, hit, newton, vc);
-          laned += nv;
-          for (int q = 0; q < nv; ++q) {
-            handed += newton[q] != 0;
-            if (hit[q]) {
-              located(ln[q], vc[0][q], vc[1][q], vc[2][q]);
-            } else if (newton[q]) {
-              tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
-            }
-          }
+          inLanes(m, V4{ly[0], ly[1], nv > 2 ? ly[2] : ly[0], nv > 3 ? ly[3] : ly[0]},
+                  V4i{-1, -1, nv > 2 ? -1L : 0L, nv > 3 ? -1L : 0L}, nv, ln);
         }
       }
     }
