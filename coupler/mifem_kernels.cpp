@@ -1718,6 +1718,37 @@ inline bool anyLane3(V4i m) {
 #endif
 }
 inline double sumAbs3(V4 d) { return std::fabs(d[0]) + std::fabs(d[1]) + std::fabs(d[2]); }
+/// whether any lane of a comparison's mask is set
+inline bool anyLane4(V4i m) {
+#if defined(__AVX__)
+  return __builtin_ia32_movmskpd256(__builtin_bit_cast(V4, m)) != 0;
+#else
+  return (m[0] | m[1] | m[2] | m[3]) != 0;
+#endif
+}
+/// the lanes of a comparison's mask as the low 4 bits
+inline int movmsk4(V4i m) {
+#if defined(__AVX__)
+  return __builtin_ia32_movmskpd256(__builtin_bit_cast(V4, m));
+#else
+  return (m[0] != 0) | (m[1] != 0) << 1 | (m[2] != 0) << 2 | (m[3] != 0) << 3;
+#endif
+}
+/// a b + c rounded once where the target has FMA (what GCC contracts a b + c into there)
+[[gnu::always_inline]] inline V4 fma4(V4 a, V4 b, V4 c) {
+#if defined(__FMA__)
+  return _mm256_fmadd_pd(a, b, c);
+#else
+  return a * b + c;
+#endif
+}
+/// v, opaque to the optimiser: a product passed through it is not contracted into an FMA
+[[gnu::always_inline]] inline V4 opaque(V4 v) {
+#if defined(__FMA__)
+  asm("" : "+x"(v));
+#endif
+  return v;
+}
 
 /// The inverse of a trilinear hex's map by the chord method: its Jacobian at the centre J0
 /// (the columns c[1..3]) inverted once per element, then per point
@@ -1827,6 +1858,78 @@ struct ElementMaps {
     if (dd <= snap2) dd = 0;
     return true;
   }
+  /// clampedPoint() for up to 4 nodes at once in vector lanes (SoA: X, Y, Z the nodes' x, y,
+  /// z; the element's coefficients broadcast), for an element with the chord inverse: each
+  /// lane the same operations as chordIterate() and clampedPoint() on its node, with the FMAs
+  /// GCC forms there written out (fma4(); the squared distance's products, which it does not
+  /// contract, kept apart by opaque()), and the same exits per lane (a lane that converged,
+  /// failed or needs Newton is frozen). Out (lane masks): `hit` the lanes of `live` inside
+  /// within the snap, the velocity there in vc; `newton` those the chord hands over to
+  /// inverseMap() (for clampedPoint() one by one); the others are outside or fail.
+  [[gnu::always_inline]] void clampedLanes(V4 X, V4 Y, V4 Z, V4i live, double snap2, V4i& hit,
+                                           V4i& newton, V4* vc) const noexcept {
+    const V4* c = XP.c;
+    const HexInverse& h = inv;
+    const V4 four = {4, 4, 4, 4};
+    const V4i none = {0, 0, 0, 0};
+    auto b4 = [](double s) { return V4{s, s, s, s}; };
+    // xi_1 = d + 0, d = adj(c0 - x) inv = fma(f2, k2, fma(f0, k0, f1 k1)) inv
+    const V4 f0 = b4(c[0][0]) - X, f1 = b4(c[0][1]) - Y, f2 = b4(c[0][2]) - Z;
+    V4 d[3], xi[3];
+    for (int q = 0; q < 3; ++q) {
+      d[q]  = fma4(f2, b4(h.k2[q]), fma4(f0, b4(h.k0[q]), f1 * b4(h.k1[q]))) * b4(h.inv);
+      xi[q] = d[q] + 0.0;
+    }
+    const V4i ok = live & (abs4(xi[0]) < four) & (abs4(xi[1]) < four) & (abs4(xi[2]) < four);
+    V4 step = abs4(d[0]) + abs4(d[1]) + abs4(d[2]);
+    V4i conv = XP.affine ? ok : ok & (step < 1e-12);
+    V4i act  = ok & ~conv;
+    newton   = none;
+    if (anyLane4(act)) {
+      const V4 xl[3] = {xi[0], xi[1], xi[2]};
+      const V4* g = h.g;
+      for (int it = 1; it < 8; ++it) {
+        // nx = xl - (fma(rt, g2, rst g3) + fma(rs, g0, st g1))
+        const V4 r = xi[0], s = xi[1], t = xi[2], rs = r * s;
+        const V4 st = s * t, rt = r * t, rst = t * rs;
+        V4 nx[3];
+        for (int q = 0; q < 3; ++q) {
+          nx[q] = xl[q] - (fma4(rt, b4(g[2][q]), rst * b4(g[3][q])) +
+                           fma4(rs, b4(g[0][q]), st * b4(g[1][q])));
+        }
+        const V4 next = abs4(nx[0] - xi[0]) + abs4(nx[1] - xi[1]) + abs4(nx[2] - xi[2]);
+        const V4i good = (abs4(nx[0]) < four) & (abs4(nx[1]) < four) & (abs4(nx[2]) < four) &
+                         (next < 0.25 * step);
+        newton |= act & ~good;
+        act &= good;
+        for (int q = 0; q < 3; ++q) xi[q] = act ? nx[q] : xi[q];
+        const V4i done =
+            act & (next < 1e-12) & ((next < 1e-15) | (next * next < 1e-15 * (step - next)));
+        conv |= done;
+        act &= ~done;
+        if (!anyLane4(act)) break;
+        step = act ? next : step;
+      }
+      newton |= act;  // more than 7 steps
+    }
+    // clampedPoint(): the clamp, the point there (TrilinearPoly::at()), the squared distance
+    // and the snap
+    const V4 one = {1, 1, 1, 1};
+    for (int q = 0; q < 3; ++q) {
+      xi[q] = xi[q] > one ? one : xi[q], xi[q] = xi[q] < -one ? -one : xi[q];
+    }
+    const V4 r = xi[0], s = xi[1], t = xi[2];
+    // at(): fma(t, fma(r, fma(s, c7, c6), fma(s, c5, c3)), fma(s, c2, fma(r, fma(s, c4, c1), c0)))
+    auto at = [&](const V4* p, int q) {
+      const V4 lo = fma4(s, b4(p[2][q]), fma4(r, fma4(s, b4(p[4][q]), b4(p[1][q])), b4(p[0][q])));
+      const V4 hi = fma4(r, fma4(s, b4(p[7][q]), b4(p[6][q])), fma4(s, b4(p[5][q]), b4(p[3][q])));
+      return fma4(t, hi, lo);
+    };
+    const V4 dx = at(c, 0) - X, dy = at(c, 1) - Y, dz = at(c, 2) - Z;
+    const V4 dd = opaque(dx * dx) + opaque(dy * dy) + opaque(dz * dz);  // dot3(): not contracted
+    hit = conv & (dd <= snap2);
+    for (int q = 0; q < 3; ++q) vc[q] = at(VP.c, q);
+  }
 };
 }  // namespace
 
@@ -1914,82 +2017,164 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   int32_t* hint    = cache ? cache->elem : nullptr;
   uint8_t* made    = nullptr;  // cache->formed, zeroed at the first hint tried
   ElementMaps* maps = nullptr;
+  // the hinted nodes of a node column (i, j0..j0 + 3, k) by element, those of one element in
+  // vector lanes (ElementMaps::clampedLanes(); a lone node and the chord's hand-overs to Newton
+  // by clampedPoint()): per node the same bits either way
+  const bool lanes = cache && cache->lanes;
+  long laned = 0, handed = 0;  // cache->laned, handed
+  auto located = [&](long n, double v0, double v1, double v2) {  // inside its hinted element
+    scratch[n] = 0;
+    weight[n]  = 1.0;  // step 3's
+    --pending;
+    ++hits;
+    target[3 * n] = v0, target[3 * n + 1] = v1, target[3 * n + 2] = v2;
+  };
+  auto tryHint = [&](const ElementMaps& m, long n, V4 xn) {
+    V4 xi;
+    double dd;
+    if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
+      const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
+      located(n, vc[0], vc[1], vc[2]);
+    }
+  };
   for (long k = nlo[2]; k < nhi[2]; ++k) {
     const long gk  = w.lo[2] + k;
     const long ka  = k > 0 ? k - 1 : k, kb = k < w.nc[2] ? k : k - 1;  // the cell planes
-    for (long j = nlo[1]; j < nhi[1]; ++j) {
-      const long gj = w.lo[1] + j, row = ny * j + nz * k;
-      const long ja = j > 0 ? j - 1 : j, jb = j < w.nc[1] ? j : j - 1;  // the cell rows
-      const double* f0 = w.fraction + sy * ja + sz * ka;
-      const double* f1 = w.fraction + sy * jb + sz * ka;
-      const double* f2 = w.fraction + sy * ja + sz * kb;
-      const double* f3 = w.fraction + sy * jb + sz * kb;
-      const double yn = g.lower[1] + gj * g.h[1], zn = g.lower[2] + gk * g.h[2];
-      auto cellOn = [&](long c) {  // cell c of the four rows, c in [0, nc[0])
-        return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
-      };
-      // the row's flags (scratch), branch-free (weight and target: in the search or step 3)
-      const bool row_in = gj >= rlo[1] && gj <= rhi[1] && gk >= rlo[2] && gk <= rhi[2];
-      long on_row = 0, i = nlo[0];
-      const long ie = std::min(nhi[0], w.nc[0]);
-      if (!row_in) {
-        for (; i < nhi[0]; ++i) scratch[row + i] = -1.0;
+    const double zn = g.lower[2] + gk * g.h[2];
+    for (long j0 = nlo[1]; j0 < nhi[1]; j0 += 4) {
+      const int nb = static_cast<int>(std::min(4L, nhi[1] - j0));
+      long rows[4];
+      double yr[4];
+      for (int b = 0; b < nb; ++b) {
+        const long j = j0 + b, gj = w.lo[1] + j, row = ny * j + nz * k;
+        const long ja = j > 0 ? j - 1 : j, jb = j < w.nc[1] ? j : j - 1;  // the cell rows
+        const double* f0 = w.fraction + sy * ja + sz * ka;
+        const double* f1 = w.fraction + sy * jb + sz * ka;
+        const double* f2 = w.fraction + sy * ja + sz * kb;
+        const double* f3 = w.fraction + sy * jb + sz * kb;
+        rows[b] = row, yr[b] = g.lower[1] + gj * g.h[1];
+        auto cellOn = [&](long c) {  // cell c of the four rows, c in [0, nc[0])
+          return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
+        };
+        // the row's flags (scratch), branch-free (weight and target: in the search or step 3)
+        const bool row_in = gj >= rlo[1] && gj <= rhi[1] && gk >= rlo[2] && gk <= rhi[2];
+        long on_row = 0, i = nlo[0];
+        const long ie = std::min(nhi[0], w.nc[0]);
+        if (!row_in) {
+          for (; i < nhi[0]; ++i) scratch[row + i] = -1.0;
+        }
+        if (i == 0) {
+          const bool on = cellOn(0) & (0 >= ia) & (0 <= ib);
+          scratch[row] = on ? INFINITY : -1.0, on_row += on, i = 1;
+        }
+        for (; i < ie; ++i) {
+          const bool on = (cellOn(i - 1) | cellOn(i)) & (i >= ia) & (i <= ib);
+          scratch[row + i] = on ? INFINITY : -1.0;
+          on_row += on;
+        }
+        if (i < nhi[0]) {  // the last node, i = nc[0]
+          const bool on = cellOn(i - 1) & (i >= ia) & (i <= ib);
+          scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
+        }
+        pending += on_row;
       }
-      if (i == 0) {
-        const bool on = cellOn(0) & (0 >= ia) & (0 <= ib);
-        scratch[row] = on ? INFINITY : -1.0, on_row += on, i = 1;
-      }
-      for (; i < ie; ++i) {
-        const bool on = (cellOn(i - 1) | cellOn(i)) & (i >= ia) & (i <= ib);
-        scratch[row + i] = on ? INFINITY : -1.0;
-        on_row += on;
-      }
-      if (i < nhi[0]) {  // the last node, i = nc[0]
-        const bool on = cellOn(i - 1) & (i >= ia) & (i <= ib);
-        scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
-      }
-      pending += on_row;
       for (long i = nlo[0]; i < nhi[0]; ++i) {
-        const long n = row + i;
-        if (!(scratch[n] > 0)) {  // not to locate: its final values (step 3's)
-          weight[n] = 0.0;
-          target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
-          if (hint) hint[n] = -1;
-          continue;
+        long nd[4];
+        int32_t el[4];
+        double yl[4];
+        int nl = 0;  // the column's hinted nodes
+        for (int b = 0; b < nb; ++b) {
+          const long n = rows[b] + i;
+          if (!(scratch[n] > 0)) {  // not to locate: its final values (step 3's)
+            weight[n] = 0.0;
+            target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
+            if (hint) hint[n] = -1;
+            continue;
+          }
+          if (!hint) continue;
+          const int32_t e = hint[n];  // negative: past the mesh as unsigned
+          if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
+          if (!made) {
+            made = cache->formed;
+            std::fill(made, made + n_elem, 0);
+            maps = reinterpret_cast<ElementMaps*>(
+                (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+                ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
+          }
+          if (!made[e]) {
+            maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+            made[e] = 1;
+          }
+          nd[nl] = n, el[nl] = e, yl[nl] = yr[b], ++nl;
         }
-        if (!hint) continue;
-        const int32_t e = hint[n];  // negative: past the mesh as unsigned
-        if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
-        if (!made) {
-          made = cache->formed;
-          std::fill(made, made + n_elem, 0);
-          maps = reinterpret_cast<ElementMaps*>(
-              (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
-              ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
-        }
-        ElementMaps& m = maps[e];
-        if (!made[e]) {
-          m.form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
-          made[e] = 1;
-        }
+        if (nl == 0) continue;
         const long gi = w.lo[0] + i;
-        const V4 xn = {g.lower[0] + gi * g.h[0], yn, zn, 0.0};
-        V4 xi;
-        double dd;
-        if (m.clampedPoint(xn, snap2, xi, dd) && dd == 0) {
-          scratch[n] = 0;
-          weight[n]  = 1.0;  // step 3's
-          --pending;
-          ++hits;
-          const V4 vc = m.VP.at(xi[0], xi[1], xi[2]);
-          for (int d = 0; d < 3; ++d) target[3 * n + d] = vc[d];
+        const double xg = g.lower[0] + gi * g.h[0];
+        // lanes: nodes ln of element m at y = Y (live lanes: the first nv)
+        auto inLanes = [&](const ElementMaps& m, V4 Y, V4i live, int nv, const long* ln) {
+          V4i hit, newton;
+          V4 vc[3];
+          m.clampedLanes(V4{xg, xg, xg, xg}, Y, V4{zn, zn, zn, zn}, live, snap2, hit, newton, vc);
+          const int hm = movmsk4(hit), nm = movmsk4(newton);
+          laned += nv, handed += __builtin_popcount(nm);
+          if (hm == 15) {  // all 4 inside: the targets by pairs (x, y) and z
+            pending -= 4, hits += 4;
+            const V4 lo = __builtin_shuffle(vc[0], vc[1], V4i{0, 4, 2, 6});  // x0 y0 x2 y2
+            const V4 hi = __builtin_shuffle(vc[0], vc[1], V4i{1, 5, 3, 7});  // x1 y1 x3 y3
+            const V4 p[4] = {lo, hi, __builtin_shuffle(lo, V4i{2, 3, 0, 1}),
+                             __builtin_shuffle(hi, V4i{2, 3, 0, 1})};
+            for (int q = 0; q < 4; ++q) {
+              const long n = ln[q];
+              scratch[n] = 0, weight[n] = 1.0;
+              std::memcpy(target + 3 * n, &p[q], 2 * sizeof(double));
+              target[3 * n + 2] = vc[2][q];
+            }
+            return;
+          }
+          for (int q = 0; q < nv; ++q) {
+            if (hm >> q & 1) {
+              located(ln[q], vc[0][q], vc[1][q], vc[2][q]);
+            } else if (nm >> q & 1) {
+              tryHint(m, ln[q], V4{xg, Y[q], zn, 0.0});
+            }
+          }
+        };
+        if (nl == 4 && el[1] == el[0] && el[2] == el[0] && el[3] == el[0] && lanes) {
+          // the common case: the column's 4 nodes in one element
+          const ElementMaps& m = maps[el[0]];
+          if (m.inv.ok && m.inv.chord) {
+            inLanes(m, V4{yr[0], yr[1], yr[2], yr[3]}, V4i{-1, -1, -1, -1}, 4, nd);
+            continue;
+          }
+        }
+        while (nl > 0) {
+          // the nodes hinted to el[0] (in lanes), the others kept for the next round
+          const int32_t e = el[0];
+          const ElementMaps& m = maps[e];
+          long ln[4];
+          double ly[4];
+          int nv = 0, nr = 0;
+          for (int q = 0; q < nl; ++q) {
+            if (el[q] == e) {
+              ln[nv] = nd[q], ly[nv] = yl[q], ++nv;
+            } else {
+              nd[nr] = nd[q], el[nr] = el[q], yl[nr] = yl[q], ++nr;
+            }
+          }
+          nl = nr;
+          if (nv == 1 || !lanes || !m.inv.ok || !m.inv.chord) {
+            for (int q = 0; q < nv; ++q) tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
+            continue;
+          }
+          inLanes(m, V4{ly[0], ly[1], nv > 2 ? ly[2] : ly[0], nv > 3 ? ly[3] : ly[0]},
+                  V4i{-1, -1, nv > 2 ? -1L : 0L, nv > 3 ? -1L : 0L}, nv, ln);
         }
       }
     }
   }
   // every node of the call has its final values when none is left to locate (the seed's steady
   // state: all inside their hinted element): no search, no step 3
-  if (cache) cache->hits += hits;
+  if (cache) cache->hits += hits, cache->laned += laned, cache->handed += handed;
   if (pending == 0) return;
   // 2. natural coordinates in the nearest element (clamped into it), the distance to that point
   //    and the body's velocity there (into target). Two passes: the nodes within each
