@@ -529,6 +529,24 @@ namespace {
 /// With `touched` (window-local [lo, hi) of every cell the samples can reach: tlo, thi), only
 /// those cells' deposits are zeroed and read: every other cell's artificial volume is 0, and no
 /// kernel reads the deposit of a cell without artificial volume (couplingForceCells()).
+/// Sample q's contributions in the lanes of DepositLane: mass, momentum, inertial force (rho a),
+/// stress integral and volume (a cell of overlap f gets f times them: four vector
+/// multiply-adds).
+[[gnu::always_inline]] inline void sampleLanes(size_t q, const double* __restrict sw,
+                                               const double* __restrict sv,
+                                               const double* __restrict sa,
+                                               const double* __restrict srho,
+                                               const double* __restrict ssig, V4* lanes) {
+  const double wq = sw[q], mq = sw[q] * srho[q];
+  const double* v = sv + 3 * q;
+  const double* a = sa + 3 * q;
+  const double* sg = ssig + 6 * q;
+  lanes[0] = V4{mq, mq * v[0], mq * v[1], mq * v[2]};
+  lanes[1] = V4{mq * a[0], mq * a[1], mq * a[2], wq * sg[0]};
+  lanes[2] = V4{wq * sg[1], wq * sg[2], wq * sg[3], wq * sg[4]};
+  lanes[3] = V4{wq * sg[5], wq, 0.0, 0.0};
+}
+
 /// With kVolume, the artificial volumes alone (added straight into w.art_volume, the same adds
 /// in the same order as the deposit's volume lane: the same bits), the deposit left as it was.
 template <bool kVolume = false, typename BoxOf>
@@ -581,17 +599,9 @@ inline void depositSlab(const GridGeom& g, WindowView& w, size_t ns, const doubl
       }
       continue;
     }
-    // the sample's contributions in the lanes of DepositLane, formed once: mass, momentum,
-    // inertial force (rho a), stress integral and volume; each overlapped cell gets f times them
-    // (four vector multiply-adds)
-    const double wq = sw[q], mq = sw[q] * srho[q];
-    const double* v = sv + 3 * q;
-    const double* a = sa + 3 * q;
-    const double* sg = ssig + 6 * q;
-    const V4 lanes[4] = {{mq, mq * v[0], mq * v[1], mq * v[2]},
-                         {mq * a[0], mq * a[1], mq * a[2], wq * sg[0]},
-                         {wq * sg[1], wq * sg[2], wq * sg[3], wq * sg[4]},
-                         {wq * sg[5], wq, 0.0, 0.0}};
+    // the sample's contributions, formed once; each overlapped cell gets f times them
+    V4 lanes[4];
+    sampleLanes(q, sw, sv, sa, srho, ssig, lanes);
     auto add = [&](long c, double f) __attribute__((always_inline)) {
       double* d = dep + kDepLanes * c;
       for (int i = 0; i < 4; ++i) store4(d + 4 * i, load4(d + 4 * i) + f * lanes[i]);
@@ -790,14 +800,8 @@ void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const Sample
       }
     if (!any) continue;
     // depositSlab()'s lanes and adds, into the needed cells only
-    const double wq = sw[q], mq = sw[q] * srho[q];
-    const double* v = sv + 3 * q;
-    const double* ac = sa + 3 * q;
-    const double* sg = ssig + 6 * q;
-    const V4 lanes[4] = {{mq, mq * v[0], mq * v[1], mq * v[2]},
-                         {mq * ac[0], mq * ac[1], mq * ac[2], wq * sg[0]},
-                         {wq * sg[1], wq * sg[2], wq * sg[3], wq * sg[4]},
-                         {wq * sg[5], wq, 0.0, 0.0}};
+    V4 lanes[4];
+    sampleLanes(q, sw, sv, sa, srho, ssig, lanes);
     auto add = [&](long c, double f) __attribute__((always_inline)) {
       if (!need[c]) return;
       double* d = dep + kDepLanes * c;

@@ -1247,6 +1247,22 @@ struct SubWin {
 };
 }  // namespace
 
+namespace {
+/// A body's random state: nodal velocity (10 m/s) and acceleration (1e4 m/s^2), element stress
+/// (1e8 Pa) and density (2700 +- 300 kg/m^3), drawn in that order.
+struct RandomState {
+  std::vector<double> v, a, es, rho;
+  RandomState(const BoxMesh& m, std::mt19937& rng)
+      : v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems()), rho(m.elems()) {
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (auto& x : v) x = 10 * u(rng);
+    for (auto& x : a) x = 1e4 * u(rng);
+    for (auto& x : es) x = 1e8 * u(rng);
+    for (auto& x : rho) x = 2700 + 300 * u(rng);
+  }
+};
+}  // namespace
+
 TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
   // a warped body with dead elements, random state and background; the serial kernels against
   // their parts run concurrently: sampling by element ranges, the deposit by slabs along each
@@ -1257,12 +1273,9 @@ TEST(MifemKernels, ThreadPartsGiveTheSerialResultBitwise) {
   const BoxMesh m(lo, hi, 9, 7, 6, 0.25, 3);
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> u(-1, 1);
-  std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems()), rho(m.elems());
+  const RandomState state(m, rng);
+  const auto& [v, a, es, rho] = state;
   std::vector<uint8_t> alive(m.elems(), 1);
-  for (auto& x : v) x = 10 * u(rng);
-  for (auto& x : a) x = 1e4 * u(rng);
-  for (auto& x : es) x = 1e8 * u(rng);
-  for (auto& x : rho) x = 2700 + 300 * u(rng);
   for (size_t e = 0; e < m.elems(); e += 7) alive[e] = 0;
   const long wins[2][2][3] = {{{1, 0, 1}, {19, 16, 11}}, {{6, 2, 3}, {14, 16, 12}}};
   Workers pool(3);
@@ -1556,11 +1569,8 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   const BoxMesh m(lo, hi, 8, 7, 6, 0.2, 5);
   std::mt19937 rng(23);
   std::uniform_real_distribution<double> u(-1, 1);
-  std::vector<double> v(3 * m.nodes()), a(3 * m.nodes()), es(6 * m.elems()), rho(m.elems());
-  for (auto& x : v) x = 10 * u(rng);
-  for (auto& x : a) x = 1e4 * u(rng);
-  for (auto& x : es) x = 1e8 * u(rng);
-  for (auto& x : rho) x = 2700 + 300 * u(rng);
+  const RandomState state(m, rng);
+  const auto& [v, a, es, rho] = state;
   KernelCounts c;
   Samples s = sample(m, v, a, es, rho, 2, c);
   std::vector<SampleBox> boxes(s.n);

@@ -53,6 +53,26 @@ def box_mesh(lo, hi, n):
     return x, np.array(hexes, dtype=np.int64), np.array(faces, dtype=np.int64)
 
 
+def start(out: Path, scene_file: Path, solver: str):
+    """celeris-coupler and one real solver on the scene, their logs in out/log; (procs, logs,
+    the endpoint the Python participant connects to)."""
+    endpoint = f"ipc://{out / 'coupler.sock'}"
+    common = ["--scene", str(scene_file), "--out", str(out), "--endpoint", endpoint]
+    (out / "log").mkdir(exist_ok=True)
+    logs = [open(out / "log" / f"{n}.log", "w") for n in ("coupler", solver)]
+    procs = [subprocess.Popen([str(executable(n))] + common, stdout=f, stderr=subprocess.STDOUT)
+             for n, f in zip(("coupler", solver), logs)]
+    return procs, logs, endpoint
+
+
+def finish(procs, logs, out: Path):
+    """Both processes' exit codes and the coupler's summary once they have stopped."""
+    codes = [pr.wait(timeout=30) for pr in procs]
+    for f in logs:
+        f.close()
+    return codes, json.loads((out / "log" / "coupler.summary.json").read_text())
+
+
 def test_non_finite_body_data_stops_the_run_naming_node_position_step_time(tmp_path):
     from celeris import _core  # type: ignore[attr-defined]
 
@@ -62,12 +82,7 @@ def test_non_finite_body_data_stops_the_run_naming_node_position_step_time(tmp_p
     out = tmp_path / "nan"
     out.mkdir()
     scene_file = scene.save(out / "scene.yaml")
-    endpoint = f"ipc://{out / 'coupler.sock'}"
-    common = ["--scene", str(scene_file), "--out", str(out), "--endpoint", endpoint]
-    (out / "log").mkdir(exist_ok=True)
-    logs = [open(out / "log" / f"{n}.log", "w") for n in ("coupler", "euler")]
-    procs = [subprocess.Popen([str(executable(n))] + common, stdout=f, stderr=subprocess.STDOUT)
-             for n, f in zip(("coupler", "euler"), logs)]
+    procs, logs, endpoint = start(out, scene_file, "euler")
     x0, hexes, faces = box_mesh([0.008, -5e-5, -5e-5], [0.0084, 5e-5, 5e-5], [4, 1, 1])
     nn, ne = len(x0), len(hexes)
     x, v, a = x0.copy(), np.zeros((nn, 3)), np.zeros((nn, 3))
@@ -90,10 +105,7 @@ def test_non_finite_body_data_stops_the_run_naming_node_position_step_time(tmp_p
         p.finalize()
     except _core.CommError as exc:
         error = str(exc)
-    codes = [pr.wait(timeout=30) for pr in procs]
-    for f in logs:
-        f.close()
-    summary = json.loads((out / "log" / "coupler.summary.json").read_text())
+    codes, summary = finish(procs, logs, out)
     reason = summary.get("reason", "")
     print(f"coupler exit {codes[0]}, euler exit {codes[1]}; reason: {reason}; participant: {error}")
     assert codes[0] == 1 and summary["status"] == "failed"
@@ -116,12 +128,7 @@ def test_non_finite_background_data_stops_the_run_naming_cell_position_step_time
     out = tmp_path / "nan_e"
     out.mkdir()
     scene_file = scene.save(out / "scene.yaml")
-    endpoint = f"ipc://{out / 'coupler.sock'}"
-    common = ["--scene", str(scene_file), "--out", str(out), "--endpoint", endpoint]
-    (out / "log").mkdir(exist_ok=True)
-    logs = [open(out / "log" / f"{n}.log", "w") for n in ("coupler", "lagrange")]
-    procs = [subprocess.Popen([str(executable(n))] + common, stdout=f, stderr=subprocess.STDOUT)
-             for n, f in zip(("coupler", "lagrange"), logs)]
+    procs, logs, endpoint = start(out, scene_file, "lagrange")
     n = [200, 1, 1]
     cells, nodes = 200, 201 * 2 * 2
     stress = np.zeros((cells, 6))
@@ -149,10 +156,7 @@ def test_non_finite_background_data_stops_the_run_naming_cell_position_step_time
         p.finalize()
     except _core.CommError as exc:
         error = str(exc)
-    codes = [pr.wait(timeout=30) for pr in procs]
-    for f in logs:
-        f.close()
-    summary = json.loads((out / "log" / "coupler.summary.json").read_text())
+    codes, summary = finish(procs, logs, out)
     reason = summary.get("reason", "")
     print(f"coupler exit {codes[0]}, lagrange exit {codes[1]}; reason: {reason}; participant: {error}")
     assert codes[0] == 1 and summary["status"] == "failed"
