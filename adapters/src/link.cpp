@@ -458,6 +458,7 @@ void Link::unwatch(const std::string& peer) {
 Link::Event Link::receive(int timeout_ms) {
   const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
   Pending p;
+  bool polled = false;  // a timeout of 0 still looks at the descriptors once
   {
     std::unique_lock<std::mutex> lock(mu_);
     // The waits go straight to poll(2) on the socket's descriptor and the channels', and after a
@@ -474,7 +475,7 @@ Link::Event Link::receive(int timeout_ms) {
         break;
       }
       const auto t = Clock::now();
-      if (t >= deadline || closed_) return Event{};
+      if ((t >= deadline && polled) || closed_) return Event{};
       // wait until the deadline or the next heartbeat, whichever comes first
       const auto until = std::min(deadline, next_beat_);
       const long wait_ms =
@@ -498,6 +499,7 @@ Link::Event Link::receive(int timeout_ms) {
         }
       }
       const int r = ::poll(poll_fds_.data(), poll_fds_.size(), static_cast<int>(wait_ms));
+      polled = true;
       if (r < 0 && errno != EINTR) return Event{};  // as a timeout; the caller decides
       if (r <= 0) continue;                          // timeout (duties, deadline) or EINTR
       for (size_t i = 0; i < poll_fds_.size(); ++i) {

@@ -70,7 +70,8 @@ public:
   };
   const Traffic& sent() const { return sent_; }
   const Traffic& received() const { return received_; }
-  /// The next event, waiting at most `timeout_ms` (Kind::Timeout when nothing came).
+  /// The next event, waiting at most `timeout_ms` (Kind::Timeout when nothing came; 0: no wait,
+  /// but one look at the socket and the channels).
   Event receive(int timeout_ms);
   /// Start heartbeating and checking the liveness of `peer` (DEALER: the daemon, peer "").
   void watch(const std::string& peer);

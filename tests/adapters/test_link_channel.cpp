@@ -344,3 +344,30 @@ TEST(LinkWait, AMessageWhoseSignalASendTookIsStillReceived) {
     EXPECT_EQ(c.message.step, round);
   }
 }
+
+TEST(LinkWait, AZeroTimeoutStillLooksOnce) {
+  // receive(0) waits for nothing but looks at the descriptors once: a message that has arrived
+  // is returned, and with nothing there it is a timeout at once
+  const std::string ep = endpoint();
+  Link::Options slow;
+  slow.heartbeat_interval = 30.0;  // no heartbeat sends of its own during the test
+  Link router(Link::Kind::Router, ep, "", slow);
+  Link dealer(Link::Kind::Dealer, ep, "lagrange:0", slow);
+  Message first(Type::Data);
+  first.step = 1;
+  dealer.send("", std::move(first));
+  auto a = next(router);
+  ASSERT_EQ(a.kind, K::Message);
+  for (int round = 2; round < 5; ++round) {
+    Message m(Type::Data);
+    m.step = round;
+    dealer.send("", std::move(m));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // it reaches the router
+    auto b = router.receive(0);
+    ASSERT_EQ(b.kind, K::Message) << "round " << round;
+    EXPECT_EQ(b.message.step, round);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(router.receive(0).kind, K::Timeout);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+}
