@@ -186,7 +186,7 @@ public:
           need_planes_.resize(np * static_cast<size_t>(ns));
           workers_.run([&](int t) {
             if (t >= ns) return;
-            depositNeededSlab(bg.geom, w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
+            depositNeededSlab(w, n_, box_.data(), w_.data(), v_.data(), a_.data(),
                               rho_.data(), sig_.data(), slabs_ ? &slab_[t] : nullptr,
                               need_.data(), need_planes_.data() + np * static_cast<size_t>(t));
           });

@@ -742,11 +742,10 @@ long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, lo
   return count;
 }
 
-void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+void depositNeededSlab(WindowView& w, size_t ns, const SampleBox* box,
                        const double* sw, const double* sv, const double* sa, const double* srho,
                        const double* ssig, const DepositSlab* slab, const uint8_t* need,
                        uint8_t* planes) noexcept {
-  (void)g;
   double* __restrict dep = w.deposit;
   const WindowCells wc(w);
   long slo[3] = {0, 0, 0}, shi[3] = {w.nc[0], w.nc[1], w.nc[2]};  // the slab, window-local
@@ -902,14 +901,15 @@ inline void forceCellsLayer(const GridGeom& g, WindowView& w, double inv_dt, dou
       double dma[8];  // per node (Weighted: 0 at a pinned node)
       if constexpr (Weighted) {
         // with `need`, a pinned node (weight 1) gets +0: the background imposes its velocity
-        const double one = need ? 1.0 : NAN;  // (nothing equals NaN: no node left out)
+        const bool leave_pinned = need != nullptr;
         for (int a = 0; a < 8; ++a) {
           const double wa = inertia_weight[nd[a]];
           const V4 ia = in4 * wa;
           const V4 fa = ia + ((a & 1) ? colx : -colx) + (((a >> 1) & 1) ? coly : -coly) +
                         (((a >> 2) & 1) ? colz : -colz);
-          f4[a]  = wa == one ? V4{0, 0, 0, 0} : fa;
-          dma[a] = wa == one ? 0.0 : dm;
+          const bool pinned = leave_pinned && wa == 1.0;
+          f4[a]  = pinned ? V4{0, 0, 0, 0} : fa;
+          dma[a] = pinned ? 0.0 : dm;
         }
       } else {
         for (int a = 0; a < 8; ++a) dma[a] = dm;

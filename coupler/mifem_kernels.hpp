@@ -196,7 +196,7 @@ long pinNeededCells(const WindowView& w, const double* weight, uint8_t* need, lo
 /// cells with need[c] in the slab only, from the samples whose box holds one: the same bits in
 /// those cells as depositBoxesSlab(); the other cells' lanes are left as they were. Counts
 /// nothing (depositVolumeSlab() did). `planes`: nc[0] + nc[1] + nc[2] bytes of scratch per call.
-void depositNeededSlab(const GridGeom& g, WindowView& w, size_t ns, const SampleBox* box,
+void depositNeededSlab(WindowView& w, size_t ns, const SampleBox* box,
                        const double* sw, const double* sv, const double* sa, const double* srho,
                        const double* ssig, const DepositSlab* slab, const uint8_t* need,
                        uint8_t* planes) noexcept;

@@ -310,20 +310,36 @@ TEST(LinkChannel, APipeThatIsNotTheAnnouncedOneIsRefused) {
   EXPECT_FALSE(channelOffered({{"pid", "1"}}));  // an older participant offers none
 }
 
+namespace {
+/// A router and a dealer on a fresh endpoint, without heartbeat sends of their own, after one
+/// DATA (step 1) from the dealer: `first` is the router's event for it.
+struct QuietPair {
+  Link::Options slow = [] {
+    Link::Options o;
+    o.heartbeat_interval = 30.0;
+    return o;
+  }();
+  std::string ep = endpoint();
+  Link router{Link::Kind::Router, ep, "", slow};
+  Link dealer{Link::Kind::Dealer, ep, "lagrange:0", slow};
+  Link::Event first = [this] {
+    Message m(Type::Data);
+    m.step = 1;
+    dealer.send("", std::move(m));
+    return next(router);
+  }();
+};
+}  // namespace
+
 TEST(LinkWait, AMessageWhoseSignalASendTookIsStillReceived) {
   // receive() waits by poll(2) on the socket's descriptor, which ZeroMQ signals once per batch of
   // commands; a send processes those commands too, and then a message that has arrived is
   // readable without the descriptor saying so. receive() must still return it (not wait out the
   // timeout): after any send the socket is read before the wait (Link::net_dirty_).
-  const std::string ep = endpoint();
-  Link::Options slow;
-  slow.heartbeat_interval = 30.0;  // no heartbeat sends of its own during the test
-  Link router(Link::Kind::Router, ep, "", slow);
-  Link dealer(Link::Kind::Dealer, ep, "lagrange:0", slow);
-  Message first(Type::Data);
-  first.step = 1;
-  dealer.send("", std::move(first));
-  auto a = next(router);
+  QuietPair q;
+  Link& router = q.router;
+  Link& dealer = q.dealer;
+  const Link::Event& a = q.first;
   ASSERT_EQ(a.kind, K::Message);
   EXPECT_EQ(a.message.step, 1);
   for (int round = 2; round < 6; ++round) {
@@ -348,16 +364,10 @@ TEST(LinkWait, AMessageWhoseSignalASendTookIsStillReceived) {
 TEST(LinkWait, AZeroTimeoutStillLooksOnce) {
   // receive(0) waits for nothing but looks at the descriptors once: a message that has arrived
   // is returned, and with nothing there it is a timeout at once
-  const std::string ep = endpoint();
-  Link::Options slow;
-  slow.heartbeat_interval = 30.0;  // no heartbeat sends of its own during the test
-  Link router(Link::Kind::Router, ep, "", slow);
-  Link dealer(Link::Kind::Dealer, ep, "lagrange:0", slow);
-  Message first(Type::Data);
-  first.step = 1;
-  dealer.send("", std::move(first));
-  auto a = next(router);
-  ASSERT_EQ(a.kind, K::Message);
+  QuietPair q;
+  Link& router = q.router;
+  Link& dealer = q.dealer;
+  ASSERT_EQ(q.first.kind, K::Message);
   for (int round = 2; round < 5; ++round) {
     Message m(Type::Data);
     m.step = round;

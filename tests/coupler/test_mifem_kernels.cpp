@@ -1615,7 +1615,7 @@ TEST(MifemKernels, PinLeavesOutOnlyWhatItsPinnedNodesDoNotUse) {
   std::vector<uint8_t> planes(3 * (part.w.nc[0] + part.w.nc[1] + part.w.nc[2]), 9);
   pool.run([&](int t) {
     slab[t].axis = 0, slab[t].lo = cuts[t], slab[t].hi = cuts[t + 1];
-    depositNeededSlab(g, part.w, s.n, boxes.data(), s.w.data(), s.v.data(), s.a.data(),
+    depositNeededSlab(part.w, s.n, boxes.data(), s.w.data(), s.v.data(), s.a.data(),
                       s.rho.data(), s.sig.data(), &slab[t], need.data(),
                       planes.data() + t * (part.w.nc[0] + part.w.nc[1] + part.w.nc[2]));
   });
