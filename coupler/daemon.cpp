@@ -73,6 +73,11 @@ struct Rank {
   /// euler: it imposes the interface velocity as the protocol says (HELLO pin=impose): v =
   /// target at weight 1, so the force and mass change there are not needed (sent as +0)
   bool pin_imposed = false;
+  /// lagrange: it can send a step's kinematics early (HELLO early=kinematics); `early_asked`:
+  /// the outstanding STEP asks for them; `early_data`: their DATA (flag EARLY), held until the
+  /// next STEP (docs/protocol.md §4.4)
+  bool early = false, early_asked = false;
+  std::optional<Message> early_data;
 };
 
 std::string vecText(const std::array<long, 3>& v) { return strf("(%ld, %ld, %ld)", v[0], v[1], v[2]); }
@@ -230,32 +235,46 @@ private:
     const double deadline = now() + timeout;
     while (!done()) {
       auto ev = link_->receive(50);
-      using K = wire::Link::Event::Kind;
-      if (ev.kind == K::Timeout) {
+      if (ev.kind == wire::Link::Event::Kind::Timeout) {
         if (now() > deadline) fail(why());
         continue;
       }
-      auto it = ranks_.find(ev.peer);
-      const bool known = it != ranks_.end() && it->second.hello;
-      if (ev.kind == K::PeerLost) {
-        if (known && !it->second.bye) {
-          it->second.lost = true;
-          fail(strf("%s stopped answering %s (%s)", who(it->second).c_str(), when().c_str(),
-                    ev.error.c_str()));
-        }
-        continue;
+      handle(std::move(ev));
+    }
+  }
+
+  /// One event of the link: a lost or malformed peer, or a message to dispatch().
+  void handle(wire::Link::Event&& ev) {
+    using K = wire::Link::Event::Kind;
+    auto it = ranks_.find(ev.peer);
+    const bool known = it != ranks_.end() && it->second.hello;
+    if (ev.kind == K::PeerLost) {
+      if (known && !it->second.bye) {
+        it->second.lost = true;
+        fail(strf("%s stopped answering %s (%s)", who(it->second).c_str(), when().c_str(),
+                  ev.error.c_str()));
       }
-      if (ev.kind == K::Malformed) {
-        ++rejected_;
-        log::warn("rejected a malformed message from '%s': %s", ev.peer.c_str(), ev.error.c_str());
-        reply(ev.peer, "rejected: " + ev.error);
-        if (known) {
-          fail(strf("%s sent a malformed message %s: %s", who(it->second).c_str(), when().c_str(),
-                    ev.error.c_str()));
-        }
-        continue;
+      return;
+    }
+    if (ev.kind == K::Malformed) {
+      ++rejected_;
+      log::warn("rejected a malformed message from '%s': %s", ev.peer.c_str(), ev.error.c_str());
+      reply(ev.peer, "rejected: " + ev.error);
+      if (known) {
+        fail(strf("%s sent a malformed message %s: %s", who(it->second).c_str(), when().c_str(),
+                  ev.error.c_str()));
       }
-      dispatch(ev.peer, std::move(ev.message));
+      return;
+    }
+    dispatch(ev.peer, std::move(ev.message));
+  }
+
+  /// The events already there, handled without waiting.
+  void drainEvents() {
+    while (true) {
+      auto ev = link_->receive(0);
+      if (ev.kind == wire::Link::Event::Kind::Timeout) return;
+      handle(std::move(ev));
     }
   }
 
@@ -285,9 +304,31 @@ private:
         return;
       case Type::Mesh:
         k.mesh = std::make_shared<Message>(std::move(m));
-        if (registered_) surfaceChanged(k);
+        if (registered_ && defer_surface_) {
+          deferred_surface_.push_back(peer);  // the method is reading the body (earlyWork())
+        } else if (registered_) {
+          surfaceChanged(k);
+        }
         return;
       case Type::Data:
+        if (m.flags & wire::flag::kEarly) {
+          // the kinematics of the outstanding step, ahead of the rest (docs/protocol.md §4.4)
+          if (k.awaiting < 0 || m.step != k.awaiting || !k.early_asked || k.early_data) {
+            reply(peer, strf("rejected early DATA for step %lld: no early kinematics of that "
+                             "step are outstanding",
+                             static_cast<long long>(m.step)));
+            fail(strf("%s sent early DATA for step %lld, which was not asked for, %s",
+                      who(k).c_str(), static_cast<long long>(m.step), when().c_str()));
+          }
+          k.early_data = std::move(m);
+          return;
+        }
+        if (k.early_asked && !k.early_data && m.step == k.awaiting) {
+          reply(peer, "rejected DATA: the STEP asked for the kinematics early (EARLY_KINEMATICS) "
+                      "and no early DATA came first");
+          fail(strf("%s answered step %lld without the early kinematics it was asked for, %s",
+                    who(k).c_str(), static_cast<long long>(m.step), when().c_str()));
+        }
         if (k.awaiting < 0 || m.step != k.awaiting) {
           reply(peer, strf("rejected DATA for step %lld: no step of that number is outstanding",
                            static_cast<long long>(m.step)));
@@ -358,6 +399,11 @@ private:
       problem = strf("HELLO says stress=%s: a participant announces stress=full, or (euler "
                      "only) stress=diagonal when its stress has no shear by construction",
                      kv["stress"].c_str());
+    } else if (kv.count("early") && !(kv["early"] == "kinematics" && part == "lagrange")) {
+      problem = strf("HELLO says early=%s: only the lagrange participant announces "
+                     "early=kinematics (it sends a step's kinematics before its stresses, "
+                     "docs/protocol.md §4.4)",
+                     kv["early"].c_str());
     } else if (kv.count("pin") && !(kv["pin"] == "impose" && part == "euler")) {
       problem = strf("HELLO says pin=%s: only the euler participant announces pin=impose (it "
                      "imposes the interface velocity, docs/protocol.md §4.1)",
@@ -421,6 +467,7 @@ private:
     k.bulk  = bulk;
     k.diagonal_stress = kv["stress"] == "diagonal";
     k.pin_imposed     = kv["pin"] == "impose";
+    k.early           = kv["early"] == "kinematics";
     // the direct channel (docs/protocol.md §8): a rank on this host that offers one, over ipc
     int chan_r = -1, chan_w = -1;
     std::string chan_why;
@@ -475,7 +522,27 @@ private:
   double sendStep(Rank& k, Message&& m);
   void assembleEuler(bool totals);
   void sendLagrange(double dt, double t, uint32_t flags, const std::vector<double>* force);
-  void assembleLagrange(bool totals);
+  /// The body's state from its ranks' DATA; with `early`, its kinematics came first (early
+  /// DATA, assembleKinematics(true) in earlyWork()) and the DATA carries the rest.
+  void assembleLagrange(bool totals, bool early = false);
+  /// node_position, node_velocity, node_acceleration of every lagrange rank into the body, from
+  /// the early DATA (finiteness tested here) or the DATA (tested by assembleLagrange()).
+  void assembleKinematics(bool early);
+  /// ERROR and the end of the run for the first non-finite value of `names` in `m`, naming the
+  /// node or element, its last position, the step and time.
+  void guardLagrange(Rank& k, const Message& m, size_t part_index,
+                     std::initializer_list<const char*> names);
+  /// Under an early STEP (docs/protocol.md §4.4): wait for every lagrange rank's early DATA,
+  /// assemble the kinematics and run the method's early work while the body computes; adds
+  /// to `t_comp` the part of it after the body's DATA came.
+  void earlyWork(double v_shift, double& t_comp);
+  long early_version_ = -1;  ///< body_.version after the last early kinematics
+  double early_overlap_s_ = 0, early_after_s_ = 0;  ///< earlyWork(): beside the body, after it
+  long early_steps_ = 0;
+  /// earlyWork(): a new surface (MESH) that comes while the method reads the body is applied
+  /// after it (surfaceChanged() rebuilds the body)
+  bool defer_surface_ = false;
+  std::vector<std::string> deferred_surface_;
   Box3 windowAround() const;
   void mirrorSymmetryPlanes();
   /// The cell box of the non-zero fractions; `nodes` gets the node box of the non-zero forces
@@ -1034,70 +1101,69 @@ void Daemon::sendLagrange(double dt, double t, uint32_t flags, const std::vector
         }
       }
     }
-    k.awaiting = step_;
+    k.awaiting    = step_;
+    k.early_asked = (flags & wire::flag::kEarlyKinematics) != 0;
     k.data.reset();
+    k.early_data.reset();
     off_cpu += sendStep(k, std::move(m));
   }
   wall_pack_ += now() - t0 - off_cpu;
 }
 
-void Daemon::assembleLagrange(bool totals) {
-  const double t0 = now();
+void Daemon::guardLagrange(Rank& k, const Message& m, size_t part_index,
+                           std::initializer_list<const char*> names) {
+  const auto& part = body_.ranks[part_index];
+  const uint64_t n = part.node.size(), e = part.elem.size();
+  // non-finite data names the node or element, its last position, the step and time
+  for (const char* name : names) {
+    const auto [item, comp] = firstNonFinite(m, name);
+    if (item < 0) continue;
+    const bool node = name[0] == 'n';
+    double x[3] = {0, 0, 0};
+    long id = -1;
+    if (node && static_cast<size_t>(item) < n) {
+      id = part.node[item];
+      for (int d = 0; d < 3; ++d) x[d] = body_.x[3 * id + d];
+    } else if (!node && static_cast<size_t>(item) < e) {
+      id = part.elem[item];
+      for (int c = 0; c < 8; ++c)
+        for (int d = 0; d < 3; ++d) x[d] += 0.125 * body_.x[3 * body_.hex8[8 * id + c] + d];
+    }
+    reply(k.id, strf("rejected DATA: %s is not finite", name));
+    fail(strf("%s sent a non-finite %s[%d] at %s %ld (last position (%.6g, %.6g, %.6g) m) %s: "
+              "the body's state is not finite",
+              who(k).c_str(), name, comp, node ? "node" : "element", id, x[0], x[1], x[2],
+              when().c_str()));
+  }
+}
+
+namespace {
+/// A rank holding the whole body in its order (one rank: its nodes and elements are the body's,
+/// ids assigned in order): copied as whole arrays.
+bool identityMap(const std::vector<int64_t>& map, size_t count) {
+  if (map.size() != count) return false;
+  int64_t off = 0;
+  for (size_t i = 0; i < count; ++i) off |= map[i] ^ static_cast<int64_t>(i);
+  return off == 0;
+}
+}  // namespace
+
+void Daemon::assembleKinematics(bool early) {
   for (size_t r = 0; r < lagrange_.size(); ++r) {
     Rank& k = rank(lagrange_[r]);
-    const Message& m = *k.data;
+    const Message& m = early ? *k.early_data : *k.data;
     const auto& part = body_.ranks[r];
-    const uint64_t n = part.node.size(), e = part.elem.size();
-    // guard: non-finite data names the node or element, its last position, the step and time
-    for (const char* name : {"node_position", "node_velocity", "node_acceleration",
-                             "element_stress", "element_density"}) {
-      const auto [item, comp] = firstNonFinite(m, name);
-      if (item < 0) continue;
-      const bool node = name[0] == 'n';
-      double x[3] = {0, 0, 0};
-      long id = -1;
-      if (node && static_cast<size_t>(item) < n) {
-        id = part.node[item];
-        for (int d = 0; d < 3; ++d) x[d] = body_.x[3 * id + d];
-      } else if (!node && static_cast<size_t>(item) < e) {
-        id = part.elem[item];
-        for (int c = 0; c < 8; ++c)
-          for (int d = 0; d < 3; ++d) x[d] += 0.125 * body_.x[3 * body_.hex8[8 * id + c] + d];
-      }
-      reply(k.id, strf("rejected DATA: %s is not finite", name));
-      fail(strf("%s sent a non-finite %s[%d] at %s %ld (last position (%.6g, %.6g, %.6g) m) %s: "
-                "the body's state is not finite",
-                who(k).c_str(), name, comp, node ? "node" : "element", id, x[0], x[1], x[2],
-                when().c_str()));
-    }
+    const uint64_t n = part.node.size();
+    if (early) guardLagrange(k, m, r, {"node_position", "node_velocity", "node_acceleration"});
     try {
-      // (tested for finiteness above: firstNonFinite)
+      // (tested for finiteness: guardLagrange())
       const auto x = m.f64Checked("node_position", {n, 3});
       const auto v = m.f64Checked("node_velocity", {n, 3});
       const auto a = m.f64Checked("node_acceleration", {n, 3});
-      const auto s = m.f64Checked("element_stress", {e, 6});
-      const auto rho = m.f64Checked("element_density", {e});
-      std::span<const double> mass;
-      if (totals) {
-        mass = m.f64("node_mass", {n});
-        if (m.has("totals")) {
-          const auto t = m.f64("totals", {6});
-          body_.reported_totals.assign(t.begin(), t.end());
-        }
-      }
-      // a rank holding the whole body in its order (one rank: its nodes and elements are the
-      // body's, ids assigned in order) is copied as whole arrays
-      auto identity = [](const std::vector<int64_t>& map, size_t count) {
-        if (map.size() != count) return false;
-        int64_t off = 0;
-        for (size_t i = 0; i < count; ++i) off |= map[i] ^ static_cast<int64_t>(i);
-        return off == 0;
-      };
-      if (lagrange_.size() == 1 && identity(part.node, body_.nodes())) {
+      if (lagrange_.size() == 1 && identityMap(part.node, body_.nodes())) {
         std::memcpy(body_.x.data(), x.data(), 3 * n * sizeof(double));
         std::memcpy(body_.v.data(), v.data(), 3 * n * sizeof(double));
         std::memcpy(body_.a.data(), a.data(), 3 * n * sizeof(double));
-        if (totals) std::memcpy(body_.mass.data(), mass.data(), n * sizeof(double));
       } else {
         for (size_t i = 0; i < n; ++i) {
           if (!part.owned[i] && lagrange_.size() > 1) continue;
@@ -1107,10 +1173,99 @@ void Daemon::assembleLagrange(bool totals) {
             body_.v[3 * b + d] = v[3 * i + d];
             body_.a[3 * b + d] = a[3 * i + d];
           }
-          if (totals) body_.mass[b] = mass[i];
         }
       }
-      const bool whole = identity(part.elem, body_.elems());
+    } catch (const wire::ProtocolError& ex) {
+      reply(k.id, std::string("rejected DATA: ") + ex.what());
+      fail(strf("%s sent invalid %sDATA %s: %s", who(k).c_str(), early ? "early " : "",
+                when().c_str(), ex.what()));
+    }
+  }
+  body_.state_step = step_;
+  ++body_.version;
+}
+
+void Daemon::earlyWork(double v_shift, double& t_comp) {
+  auto arrived = [&](bool either) {
+    for (const auto& id : lagrange_) {
+      const Rank& k = rank(id);
+      if (!(k.early_data || (either && k.awaiting < 0))) return false;
+    }
+    return true;
+  };
+  pump([&] { return arrived(true); }, coupling_.step_timeout, [&] {
+    return strf("the lagrange ranks did not send the early kinematics of step %ld within %.0f s "
+                "(coupling.step_timeout) %s",
+                step_, coupling_.step_timeout, when().c_str());
+  });
+  const double t0 = now();
+  if (!arrived(false)) return;
+  assembleKinematics(true);
+  early_version_ = body_.version;
+  // the body is busy while some rank's DATA is outstanding: the events there are handled
+  // between the method's parts
+  double done_at = 0;
+  auto busy = [&] {
+    drainEvents();
+    for (const auto& id : lagrange_) {
+      if (rank(id).awaiting >= 0) return true;
+    }
+    if (!(done_at > 0)) done_at = now();
+    return false;
+  };
+  defer_surface_ = true;
+  method_->early(bg_, body_, v_shift, busy);
+  const double t1 = now();
+  busy();  // when the body finished, if not seen yet
+  defer_surface_ = false;
+  for (const std::string& id : deferred_surface_) surfaceChanged(rank(id));
+  deferred_surface_.clear();
+  // the part after the body's DATA came is the coupler's compute; the rest overlapped the body
+  const double after = std::max(0.0, t1 - std::max(t0, std::min(done_at, t1)));
+  t_comp += after;
+  early_after_s_ += after;
+  early_overlap_s_ += (t1 - t0) - after;
+  ++early_steps_;
+}
+
+void Daemon::assembleLagrange(bool totals, bool early) {
+  const double t0 = now();
+  for (size_t r = 0; r < lagrange_.size(); ++r) {
+    Rank& k = rank(lagrange_[r]);
+    if (early) {
+      guardLagrange(k, *k.data, r, {"element_stress", "element_density"});
+    } else {
+      guardLagrange(k, *k.data, r, {"node_position", "node_velocity", "node_acceleration",
+                                    "element_stress", "element_density"});
+    }
+  }
+  // the kinematics: from the DATA, or, when they came early, again only if a new surface
+  // (a MESH between the two DATA) rebuilt the body since
+  if (!early || body_.version != early_version_) assembleKinematics(early);
+  for (size_t r = 0; r < lagrange_.size(); ++r) {
+    Rank& k = rank(lagrange_[r]);
+    const Message& m = *k.data;
+    const auto& part = body_.ranks[r];
+    const uint64_t n = part.node.size(), e = part.elem.size();
+    try {
+      const auto s = m.f64Checked("element_stress", {e, 6});
+      const auto rho = m.f64Checked("element_density", {e});
+      if (totals) {
+        const auto mass = m.f64("node_mass", {n});
+        if (lagrange_.size() == 1 && identityMap(part.node, body_.nodes())) {
+          std::memcpy(body_.mass.data(), mass.data(), n * sizeof(double));
+        } else {
+          for (size_t i = 0; i < n; ++i) {
+            if (!part.owned[i] && lagrange_.size() > 1) continue;
+            body_.mass[part.node[i]] = mass[i];
+          }
+        }
+        if (m.has("totals")) {
+          const auto t = m.f64("totals", {6});
+          body_.reported_totals.assign(t.begin(), t.end());
+        }
+      }
+      const bool whole = identityMap(part.elem, body_.elems());
       bool positive = true;  // (branch-free over the elements; the message from the loop below)
       for (size_t q = 0; q < e && whole; ++q) positive &= !(!(rho[q] > 0) && body_.alive[q]);
       if (whole && positive) {
@@ -1131,8 +1286,7 @@ void Daemon::assembleLagrange(bool totals) {
       fail(strf("%s sent invalid DATA %s: %s", who(k).c_str(), when().c_str(), ex.what()));
     }
   }
-  body_.state_step = step_;
-  ++body_.version;
+  ++body_.material_version;
   wall_unpack_ += now() - t0;
 }
 
@@ -1732,22 +1886,14 @@ void Daemon::coupledLoop() {
     phase_[i] += t1 - t0;
     t0 = t1;
   };
-  const PhaseTimes method0 = method_->phaseTimes();
-  const double loop_start = now();
-  while (t < t_end * (1 - 1e-12)) {
-    if (step_ >= scene_.info.max_steps) {
-      fail(strf("scene.max_steps = %ld reached at t = %.3g s before scene.end_time = %.3g s",
-                scene_.info.max_steps, t, t_end));
-    }
-    const double step_start = now();
-    const double pack_start = wall_pack_, unpack_start = wall_unpack_;
-    double t_comp = 0, w_e = 0, w_l = 0;
-    st = MethodStats{};
-    const double dte = stableDt(euler_), dtl = stableDt(lagrange_);
-    const int k = coupling_.subcycles > 0 ? coupling_.subcycles
-                                          : std::max(1, static_cast<int>(std::ceil(dte / dtl)));
+  // the coupled step from t after a step of dt_prev: the stable steps' least (the body's
+  // subcycled k times), growing by at most 10 %, landing on the output times and the end
+  auto chooseDt = [&](double t, double dt_prev, double next_output, double dte, double dtl,
+                      int& k, int& limiter) {
+    k = coupling_.subcycles > 0 ? coupling_.subcycles
+                                : std::max(1, static_cast<int>(std::ceil(dte / dtl)));
     double dt = coupling_.dt_safety * std::min(dte, k * dtl);
-    int limiter = dte <= k * dtl ? 0 : 1;
+    limiter = dte <= k * dtl ? 0 : 1;
     if (dt_prev > 0 && dt > 1.1 * dt_prev) {
       dt      = 1.1 * dt_prev;  // the coupled step grows by at most 10 % a step
       limiter = 2;
@@ -1759,6 +1905,26 @@ void Daemon::coupledLoop() {
     } else if (t + 2 * dt > to) {
       dt = 0.5 * (to - t);
     }
+    return dt;
+  };
+  // the body's kinematics early (docs/protocol.md §4.4): asked of every lagrange rank when each
+  // offered them and the method has work for them
+  bool early_ok = !lagrange_.empty();
+  for (const std::string& r : lagrange_) early_ok = early_ok && rank(r).early;
+  const PhaseTimes method0 = method_->phaseTimes();
+  const double loop_start = now();
+  while (t < t_end * (1 - 1e-12)) {
+    if (step_ >= scene_.info.max_steps) {
+      fail(strf("scene.max_steps = %ld reached at t = %.3g s before scene.end_time = %.3g s",
+                scene_.info.max_steps, t, t_end));
+    }
+    const double step_start = now();
+    const double pack_start = wall_pack_, unpack_start = wall_unpack_;
+    double t_comp = 0, w_e = 0, w_l = 0;
+    st = MethodStats{};
+    int k = 1, limiter = 0;
+    const double dt = chooseDt(t, dt_prev, next_output, stableDt(euler_), stableDt(lagrange_), k,
+                               limiter);
     const bool final  = true && (t + dt >= t_end * (1 - 1e-12));
     const bool totals = final || t + dt >= next_output * (1 - 1e-12);
     time_ = t;
@@ -1768,21 +1934,38 @@ void Daemon::coupledLoop() {
     const std::vector<double>& x_old = x_old_;
     double work_e = 0;
 
+    // the v_shift of the backgroundForce() after this step's body step, as foreseen now (the
+    // method checks it: a wrong guess costs the early pin, never a result); NaN: no early work
+    auto nextShift = [&]() -> double {
+      if (!early_ok || totals || final) return NAN;  // (the totals' indicator is the old one's)
+      if (!offset_) return 0.0;
+      int k1 = 1, l1 = 0;
+      const double dt1 = chooseDt(t + dt, dt, next_output, stableDt(euler_), stableDt(lagrange_),
+                                  k1, l1);
+      return 0.5 * (dt + dt1);
+    };
     auto stepLagrange = [&](const std::vector<double>& fa, double ta, const std::vector<double>& fb,
                             double tb) {
       f_use.assign(fa.size(), 0.0);
+      bool early = false;
       for (int j = 0; j < k; ++j) {
         const double tj = t + j * dt / k;
         const double s  = tb > ta ? (tj - ta) / (tb - ta) : 0.0;
         for (size_t i = 0; i < fa.size(); ++i) f_use[i] = fa[i] + s * (fb[i] - fa[i]);
         const bool last = j == k - 1;
-        sendLagrange(dt / k, tj, (last ? flag::kReplyArrays | fin | tot : 0u), &f_use);
+        const double shift = last ? nextShift() : NAN;
+        early = std::isfinite(shift);
+        sendLagrange(dt / k, tj,
+                     (last ? flag::kReplyArrays | fin | tot : 0u) |
+                         (early ? flag::kEarlyKinematics : 0u),
+                     &f_use);
+        if (early) earlyWork(shift, t_comp);
         collect("lagrange", strf("step %ld", step_));
         w_l += walls(lagrange_);
       }
       const double tc = now();
       method_->prepare();  // backgroundForce() follows
-      assembleLagrange(totals);
+      assembleLagrange(totals, early);
       double wl = 0;
       for (size_t i = 0; i < body_.nodes(); ++i)
         for (int d = 0; d < 3; ++d) wl += f_use[3 * i + d] * (body_.x[3 * i + d] - x_old[3 * i + d]);
@@ -1948,6 +2131,17 @@ void Daemon::coupledLoop() {
     const long wakes = m1.wakes - method0.wakes;
     pool["wake_us_mean"] = wakes > 0 ? 1e6 * (m1.wake_s - method0.wake_s) / wakes : 0.0;
     ph["pool"] = pool;
+    // the body's kinematics early (docs/protocol.md §4.4): the steps that had them, the
+    // daemon's work beside the body and after its DATA came, per coupled step, and how many
+    // early pins backgroundForce() used or redid
+    Json early = Json::object();
+    early["steps"]                  = static_cast<double>(early_steps_);
+    early["overlapped_ms_per_step"] = per * early_overlap_s_;
+    early["after_ms_per_step"]      = per * early_after_s_;
+    early["method_runs"]            = static_cast<double>(m1.early_runs - method0.early_runs);
+    early["pin_used"]   = static_cast<double>(m1.early_pin_used - method0.early_pin_used);
+    early["pin_redone"] = static_cast<double>(m1.early_pin_redone - method0.early_pin_redone);
+    ph["early"] = early;
     phase_timing_ = ph;
   }
   // the run is complete: tell everyone, collect the BYEs

@@ -26,9 +26,15 @@ struct MethodStats {
 /// wall time, of it the time inside the thread pool's runs, and of that the calling thread's
 /// wait for the other threads' parts (the rest of the wall time is serial).
 struct PhaseTimes {
-  static constexpr int kCount = 5;
-  static constexpr const char* kNames[kCount] = {"sample", "deposit", "pin", "force", "traction"};
+  static constexpr int kCount = 6;
+  /// "early": Method::early()'s calls, from their start to their end (the part of it after the
+  /// body's DATA came is the daemon's to count as its compute)
+  static constexpr const char* kNames[kCount] = {"sample", "deposit", "pin", "force", "traction",
+                                                 "early"};
   double wall[kCount] = {}, parallel[kCount] = {}, wait[kCount] = {};
+  /// Method::early(): the calls that did work; of their pins, those backgroundForce() used and
+  /// those it had to redo (another time level, window or state than foreseen)
+  long early_runs = 0, early_pin_used = 0, early_pin_redone = 0;
   // the pool's (Workers::Stats): runs, the parts its calling thread ran beyond its own (a
   // worker late), the other threads' first claims and their seconds after the runs' starts
   long runs = 0, extra_parts = 0, wakes = 0;
@@ -50,6 +56,19 @@ public:
   /// `v_shift` (s) moves the body's half-step velocities in time by v_shift * a.
   virtual void backgroundForce(Background& bg, const Body& body, double dt, double v_shift,
                                MethodStats& stats) = 0;
+  /// While the body's solver computes its stresses (its kinematics came early,
+  /// docs/protocol.md §4.4): the work of the next backgroundForce(bg, body, ., v_shift) that
+  /// needs only the body's kinematics, for its current positions, velocities and accelerations
+  /// (its stress and density still the last state's). On the calling thread while
+  /// `body_busy()` (polled between parts) is true, on the method's threads once it is false.
+  /// backgroundForce() then uses what was done if the body's state, the window and v_shift are
+  /// those foreseen (and does it anew otherwise: the results never depend on it). Returns
+  /// false when nothing was done.
+  virtual bool early(Background& bg, const Body& body, double v_shift,
+                     const std::function<bool()>& body_busy) {
+    (void)bg, (void)body, (void)v_shift, (void)body_busy;
+    return false;
+  }
   /// A call (or parallel()) is coming soon: wake any threads of the method's own
   /// (coupling.threads), so that the daemon's work before it hides their wake-up; `soon` false:
   /// none is (the threads sleep again, e.g. before the solvers run).

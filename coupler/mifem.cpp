@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <memory>
 
 #include "core/error.hpp"
@@ -118,46 +119,17 @@ public:
     deposit(bg, body, stats);
     WindowView w = bg.view();
     if (pin_) {
-      const Timed timed(*this, 2);
-      const size_t nn = static_cast<size_t>(w.nodes());
-      if (bg.node_pin_weight.size() != nn) {
-        bg.node_pin_weight.assign(nn, 0.0);
-        bg.node_pin_velocity.assign(3 * nn, 0.0);
-        bg.pin_scratch.assign(nn, 0.0);
+      const double vs = v_shift;
+      if (pin_done_ && pin_key_.version == body.version && pin_key_.window == bg.window_version &&
+          std::memcmp(&pin_key_.v_shift, &vs, sizeof vs) == 0 &&
+          bg.node_pin_weight.size() == static_cast<size_t>(w.nodes())) {
+        ++phases_.early_pin_used;  // made by early() for this very state, window and level
+      } else {
+        if (pin_done_) ++phases_.early_pin_redone;
+        const Timed timed(*this, 2);
+        runPin(bg, body, w, v_shift, nullptr);
       }
-      // the body's velocity at the time level of the force (v + v_shift a): under css its
-      // v^{n+1/2} for the background's t^{n+1} (half a step behind, as the scheme's traction),
-      // under css-offset v^{n+1/2} from v^{n-1/2} + dt a^{n-1}, the background's new level
-      // the nodes in nt ranges along the window's longest direction, each part with its own
-      // scratch for the node planes (every node gets the same values whatever the parts)
-      const int nt = workers_.size();
-      int axis = 0;
-      for (int d = 1; d < 3; ++d) axis = w.nn[d] > w.nn[axis] ? d : axis;
-      const size_t np = static_cast<size_t>(w.nn[0] + w.nn[1] + w.nn[2]);
-      planes_.resize(np * static_cast<size_t>(nt));
-      pinHints(bg, body);
-      const size_t ne = body.elems();
-      const size_t mapw = (pinMapsBytes(ne) + sizeof(double) - 1) / sizeof(double);
-      pin_formed_.resize(ne * static_cast<size_t>(nt));
-      const size_t ns = static_cast<size_t>((w.nn[0] + 1) * (w.nn[1] + 1) * (w.nn[2] + 1));
-      pin_pending_.resize(ns * static_cast<size_t>(nt));
-      if (pin_maps_size_ < mapw * static_cast<size_t>(nt)) {  // scratch: not zeroed
-        pin_maps_size_ = mapw * static_cast<size_t>(nt);
-        pin_maps_.reset(new double[pin_maps_size_]);
-      }
-      // the body's bounds: nodes beyond them by half a cell are out of every element's reach
-      body.bounds(bounds_, bounds_ + 3);
-      workers_.run([&](int t) {
-        size_t i0, i1;
-        splitRange(static_cast<size_t>(w.nn[axis]), t, nt, i0, i1);
-        PinCache cache{pin_hint_.data(), pin_formed_.data() + ne * t,
-                       pin_maps_.get() + mapw * t, pin_pending_.data() + ns * t};
-        interfaceVelocityNodes(bg.geom, w, axis, static_cast<long>(i0), static_cast<long>(i1),
-                               ne, body.hex8.data(), body.alive.data(), body.x.data(),
-                               body.v.data(), body.a.data(), v_shift, bg.node_pin_weight.data(),
-                               bg.node_pin_velocity.data(), bg.pin_scratch.data(),
-                               planes_.data() + np * static_cast<size_t>(t), &cache, bounds_);
-      });
+      pin_done_ = false;
     }
     if (cells_) {
       const bool leave_out = pin_ && bg.pin_imposed;
@@ -210,7 +182,92 @@ public:
                   dt, stats.counts, background_stress_);
   }
 
+  bool early(Background& bg, const Body& body, double v_shift,
+             const std::function<bool()>& body_busy) override {
+    pin_done_ = false;
+    // the split deposit only (its first pass, the volumes, needs no stress); pin reads its
+    // fractions. Nothing once the body has finished (the usual order is then as fast).
+    if (!(pin_ && cells_ && bg.pin_imposed && split_next_) || !body_busy()) return false;
+    const double t0 = seconds();
+    {
+      const Workers::Serial serial(workers_);  // the body's solver has the other core
+      MethodStats st;
+      deposit(bg, body, st);
+    }
+    WindowView w = bg.view();
+    runPin(bg, body, w, v_shift, &body_busy);
+    pin_key_  = PinKey{body.version, bg.window_version, v_shift};
+    pin_done_ = true;
+    ++phases_.early_runs;
+    phases_.wall[5] += seconds() - t0;
+    return true;
+  }
+
 private:
+  /// The pin's nodes of the window w in parts along its longest direction; with `busy`, in
+  /// kEarlyParts parts, on this thread while busy() and then on the pool (every node gets the
+  /// same values whatever the parts and threads: each part with the scratch of its thread).
+  void runPin(Background& bg, const Body& body, const WindowView& w, double v_shift,
+              const std::function<bool()>* busy) {
+    const size_t nn = static_cast<size_t>(w.nodes());
+    if (bg.node_pin_weight.size() != nn) {
+      bg.node_pin_weight.assign(nn, 0.0);
+      bg.node_pin_velocity.assign(3 * nn, 0.0);
+      bg.pin_scratch.assign(nn, 0.0);
+    }
+    // the body's velocity at the time level of the force (v + v_shift a): under css its
+    // v^{n+1/2} for the background's t^{n+1} (half a step behind, as the scheme's traction),
+    // under css-offset v^{n+1/2} from v^{n-1/2} + dt a^{n-1}, the background's new level
+    // the nodes in parts along the window's longest direction, each thread with its own
+    // scratch for the node planes (every node gets the same values whatever the parts)
+    const int nt = workers_.size();
+    const int parts = busy ? kEarlyParts : nt;
+    int axis = 0;
+    for (int d = 1; d < 3; ++d) axis = w.nn[d] > w.nn[axis] ? d : axis;
+    const size_t np = static_cast<size_t>(w.nn[0] + w.nn[1] + w.nn[2]);
+    planes_.resize(np * static_cast<size_t>(nt));
+    pinHints(bg, body);
+    const size_t ne = body.elems();
+    const size_t mapw = (pinMapsBytes(ne) + sizeof(double) - 1) / sizeof(double);
+    pin_formed_.resize(ne * static_cast<size_t>(nt));
+    const size_t ns = static_cast<size_t>((w.nn[0] + 1) * (w.nn[1] + 1) * (w.nn[2] + 1));
+    pin_pending_.resize(ns * static_cast<size_t>(nt));
+    if (pin_maps_size_ < mapw * static_cast<size_t>(nt)) {  // scratch: not zeroed
+      pin_maps_size_ = mapw * static_cast<size_t>(nt);
+      pin_maps_.reset(new double[pin_maps_size_]);
+    }
+    // the body's bounds: nodes beyond them by half a cell are out of every element's reach
+    body.bounds(bounds_, bounds_ + 3);
+    auto part = [&](int p, int t) {
+      size_t i0, i1;
+      splitRange(static_cast<size_t>(w.nn[axis]), p, parts, i0, i1);
+      PinCache cache{pin_hint_.data(), pin_formed_.data() + ne * t, pin_maps_.get() + mapw * t,
+                     pin_pending_.data() + ns * t};
+      interfaceVelocityNodes(bg.geom, w, axis, static_cast<long>(i0), static_cast<long>(i1), ne,
+                             body.hex8.data(), body.alive.data(), body.x.data(), body.v.data(),
+                             body.a.data(), v_shift, bg.node_pin_weight.data(),
+                             bg.node_pin_velocity.data(), bg.pin_scratch.data(),
+                             planes_.data() + np * static_cast<size_t>(t), &cache, bounds_);
+    };
+    int first = 0;
+    if (busy) {
+      while (first < parts && (*busy)()) part(first++, 0);
+    }
+    if (first == parts) return;
+    workers_.run([&](int t) {
+      for (int p = first + t; p < parts; p += nt) part(p, t);
+    });
+  }
+
+  static constexpr int kEarlyParts = 8;  ///< early(): the pin's parts (polls between them)
+  struct PinKey {
+    long version = -1, window = -1;
+    double v_shift = 0;
+  };
+  PinKey pin_key_;          ///< early(): the state, window and level its pin was made for
+  bool pin_done_ = false;   ///< early() made the pin the next backgroundForce() may use
+  long sampled_material_ = -1;  ///< the Body::material_version of the samples' stress, density
+
   static double seconds() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
         .count();
@@ -262,6 +319,20 @@ private:
 
   /// Sample the body once per state, deposit once per state and window.
   void deposit(Background& bg, const Body& body, MethodStats& stats) {
+    if (body.version == sampled_ && body.material_version != sampled_material_) {
+      // the samples' stress and density, which came after their kinematics (early()): the
+      // element's, as sampleBody() copies them
+      const Timed timed(*this, 0);
+      const double* es = body.stress.data();
+      const double* ed = body.density.data();
+      for (size_t q = 0; q < n_; ++q) {
+        const size_t e = static_cast<size_t>(elem_[q]);
+        rho_[q] = ed[e];
+        for (int m = 0; m < 6; ++m) sig_[6 * q + m] = es[6 * e + m];
+      }
+      sampled_material_ = body.material_version;
+      if (!deposit_split_) deposited_sample_ = -1;  // the one-pass deposit carries them
+    }
     if (body.version != sampled_) {
       const Timed timed(*this, 0);
       const size_t cap = body.elems() * static_cast<size_t>(k_ * k_ * k_);
@@ -277,6 +348,7 @@ private:
       for (size_t q = 0; q < n_; ++q) vol += w_[q];
       volume_  = vol;
       sampled_ = body.version;
+      sampled_material_ = body.material_version;
       deposited_window_ = -1;
     }
     if (deposited_window_ != bg.window_version || deposited_sample_ != sampled_) {

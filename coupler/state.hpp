@@ -115,6 +115,9 @@ struct Body {
   std::vector<double> reported_totals;  ///< the participant's own "totals" (6), if it sends them
   long state_step = -1;
   long version    = 0;  ///< increases with every new state or mesh
+  /// increases with every new stress and density (with `version`, or alone when the kinematics
+  /// of the state came early: docs/protocol.md §4.4)
+  long material_version = 0;
 
   size_t nodes() const { return node_gid.size(); }
   size_t elems() const { return elem_gid.size(); }

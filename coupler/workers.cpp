@@ -85,8 +85,8 @@ int Workers::work(uint32_t generation, const std::function<void(int)>& f, bool w
 void Workers::run(const std::function<void(int)>& f) {
   const double t0 = seconds();
   ++stats_.runs;
-  if (n_ == 1) {
-    f(0);
+  if (n_ == 1 || serial_) {
+    for (int p = 0; p < n_; ++p) f(p);
     stats_.run_s += seconds() - t0;
     return;
   }

@@ -45,6 +45,19 @@ public:
   private:
     Workers& w_;
   };
+  /// While a Serial lives, run() calls f(0), f(1), ... in turn on the calling thread alone (the
+  /// same parts, so the same results): for work done while a solver has the other cores.
+  class Serial {
+  public:
+    explicit Serial(Workers& w) : w_(w), was_(w.serial_) { w_.serial_ = true; }
+    ~Serial() { w_.serial_ = was_; }
+    Serial(const Serial&) = delete;
+    Serial& operator=(const Serial&) = delete;
+
+  private:
+    Workers& w_;
+    bool was_;
+  };
   /// Wake the other threads now to spin (up to kSpinNs) for a run coming soon: the caller's
   /// serial work before it hides their wake-up. A Hold starting takes over.
   void wake();
@@ -81,6 +94,7 @@ private:
   int work(uint32_t generation, const std::function<void(int)>& f, bool worker = false);
 
   int n_ = 1;
+  bool serial_ = false;  ///< Serial: every part on the calling thread
   std::vector<std::thread> threads_;
   std::mutex mutex_;
   std::condition_variable wake_, done_;

@@ -101,6 +101,26 @@ void bindParticipant(py::module_& m) {
           "Provide an array. A C-contiguous float64 array is read in place at advance() (no copy; "
           "keep it and change it in place, or write again); any other is converted once, here.")
       .def(
+          "set_early_kinematics", [](PyParticipant& w) { w.p->setEarlyKinematics(); },
+          "Mesh participant, before initialize(): this solver can send a step's node kinematics "
+          "before its stress update (docs/protocol.md §4.4).")
+      .def_property_readonly("early_kinematics_requested",
+                             [](const PyParticipant& w) { return w.p->earlyKinematicsRequested(); })
+      .def(
+          "send_kinematics",
+          [](PyParticipant& w, const py::object& x, const py::object& v, const py::object& a) {
+            auto cx = contiguous<double>(x, "position");
+            auto cv = contiguous<double>(v, "velocity");
+            auto ca = contiguous<double>(a, "acceleration");
+            py::gil_scoped_release release;
+            w.p->sendKinematics({cx.data(), static_cast<size_t>(cx.size())},
+                                {cv.data(), static_cast<size_t>(cv.size())},
+                                {ca.data(), static_cast<size_t>(ca.size())});
+          },
+          py::arg("position"), py::arg("velocity"), py::arg("acceleration"),
+          "Once the step's positions, velocities and accelerations are final: sent early if the "
+          "step asked for them (early_kinematics_requested), else nothing happens.")
+      .def(
           "initialize", [](PyParticipant& w) { w.p->initialize(); },
           py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("ongoing", [](const PyParticipant& w) { return w.p->ongoing(); })

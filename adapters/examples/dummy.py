@@ -110,6 +110,7 @@ def run_lagrange(a) -> int:
                np.arange(ne, dtype=np.int64))
     p.set_surface(faces, 1)
     p.set_stable_time_step(a.dt)
+    p.set_early_kinematics()  # the kinematics go before the (here trivial) stress update
     for name, arr in (("node_position", x), ("node_velocity", v), ("node_acceleration", acc),
                       ("element_stress", stress), ("element_density", rho), ("node_mass", mass)):
         p.write_data(name, arr)
@@ -130,6 +131,7 @@ def run_lagrange(a) -> int:
             time.sleep(a.sleep)
         t += dt
         x[:] = x0 + np.array(a.u) * t  # in place: the adapter reads x at advance()
+        p.send_kinematics(x, v, acc)  # early if the coupler asked (docs/protocol.md §4.4)
         steps += 1
         p.advance(dt)
     p.finalize()

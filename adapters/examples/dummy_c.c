@@ -164,6 +164,7 @@ static int run_lagrange(const options* o) {
   CHECK(celeris_set_mesh(p, nn, node_id, owned, ne, hex, elem_id));
   CHECK(celeris_set_surface(p, f, faces, 1));
   CHECK(celeris_set_stable_time_step(p, o->dt));
+  CHECK(celeris_set_early_kinematics(p)); /* the kinematics go before the stress update */
   CHECK(celeris_write_data(p, "node_position", x, 3 * nn));
   CHECK(celeris_write_data(p, "node_velocity", v, 3 * nn));
   CHECK(celeris_write_data(p, "node_acceleration", a, 3 * nn));
@@ -193,6 +194,8 @@ static int run_lagrange(const options* o) {
     if (o->sleep > 0) usleep((useconds_t)(o->sleep * 1e6));
     t += dt;
     for (long i = 0; i < 3 * nn; ++i) x[i] = x0[i] + o->u[i % 3] * t;
+    /* early if the coupler asked (docs/protocol.md §4.4) */
+    CHECK(celeris_send_kinematics(p, x, v, a, 3 * nn));
     ++steps;
     CHECK(celeris_advance(p, dt));
     CHECK(celeris_ongoing(p, &ongoing));

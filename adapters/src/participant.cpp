@@ -31,6 +31,12 @@ using wire::Type;
 
 double now() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
+/// An environment switch set to off (or 0): CELERIS_CHANNEL, CELERIS_EARLY (for comparisons).
+bool envOff(const char* name) {
+  const char* env = std::getenv(name);
+  return env && (std::strcmp(env, "off") == 0 || std::strcmp(env, "0") == 0);
+}
+
 struct Range3 {
   std::array<long, 3> lo{0, 0, 0}, hi{0, 0, 0};
   long count() const {
@@ -189,6 +195,10 @@ struct Participant::Impl {
   bool diagonal_offer = false, diagonal_stress = false;
   /// setInterfaceVelocityImposed(): said at HELLO (pin=impose)
   bool pin_imposed = false;
+  /// setEarlyKinematics(): said at HELLO (early=kinematics); early_sent: the early DATA of the
+  /// current STEP has left (sendKinematics(), or sendData() on the solver's behalf)
+  bool early_offer = false, early_sent = false;
+  double early_send_s = 0;  ///< s in sendKinematics() this step (not the solver's time)
   /// arrays of `current` whose values readData() tests in its copy (or view() on its first
   /// call): acceptStep() checked their sizes only, so the data is read once
   std::vector<const FieldInfo*> unchecked;
@@ -356,8 +366,7 @@ struct Participant::Impl {
   /// (the daemon is on this host) unless CELERIS_CHANNEL=off; without it everything goes by
   /// ZeroMQ as before.
   void createChannel() {
-    const char* env = std::getenv("CELERIS_CHANNEL");
-    const bool off  = env && (std::strcmp(env, "off") == 0 || std::strcmp(env, "0") == 0);
+    const bool off = envOff("CELERIS_CHANNEL");
     // with its segments only (§7): the pipe is for header frames, not for bulk arrays
     if (off || endpoint.rfind("ipc://", 0) != 0 || !seg_up || !seg_down) return;
     try {
@@ -395,6 +404,7 @@ struct Participant::Impl {
         {"stable_dt", strf("%.17g", stable_dt)}};
     if (grid && diagonal_offer) kv.push_back({"stress", "diagonal"});
     if (grid && pin_imposed) kv.push_back({"pin", "impose"});
+    if (!grid && early_offer && !envOff("CELERIS_EARLY")) kv.push_back({"early", "kinematics"});
     if (seg_up && seg_down) {
       kv.push_back({"shm_up_fd", std::to_string(seg_up->fd())});
       kv.push_back({"shm_up_token", seg_up->token()});
@@ -536,8 +546,15 @@ struct Participant::Impl {
           if (r.count() > 0) gatherBox(from, r, f.comps, src.data(), dst);
         }
       } else {
+        // asked for the kinematics early and the solver did not send them: they go first now
+        const bool early = arrays && (request.flags & wire::flag::kEarlyKinematics);
+        if (early && !early_sent) {
+          sendEarly(request, writtenOrThrow(kMeshOut[0]), writtenOrThrow(kMeshOut[1]),
+                    writtenOrThrow(kMeshOut[2]));
+        }
         for (const auto& f : kMeshOut) {
           if (f.totals_only && !totals) continue;
+          if (early && f.node && f.comps == 3) continue;  // in the early DATA
           const auto src = writtenOrThrow(f);
           const uint64_t n = f.node ? node_id.size() : element_id.size();
           m.add(f.name, DType::F64, shapeOf(n, f.comps), src.data());
@@ -555,6 +572,24 @@ struct Participant::Impl {
     const double clocks[4] = {step_received_at, returned_at, advanced_at, now()};
     m.add("clocks", DType::F64, {4}, clocks);
     link->send("", std::move(m));
+  }
+
+  /// The early DATA of `request` (flag EARLY): its node kinematics, nothing else.
+  void sendEarly(const Message& request, std::span<const double> x, std::span<const double> v,
+                 std::span<const double> a) {
+    const double t0 = now();
+    Message m = link->compose("", Type::Data);
+    m.step  = request.step;
+    m.time  = request.time + request.dt;
+    m.dt    = request.dt;
+    m.flags = wire::flag::kEarly;
+    const uint64_t n = node_id.size();
+    m.add("node_position", DType::F64, {n, 3}, x.data());
+    m.add("node_velocity", DType::F64, {n, 3}, v.data());
+    m.add("node_acceleration", DType::F64, {n, 3}, a.data());
+    link->send("", std::move(m));
+    early_sent = true;
+    early_send_s += now() - t0;
   }
 
   /// Wait for the coupler's next message; serve data-only requests; return with `current` set
@@ -655,6 +690,7 @@ struct Participant::Impl {
         }
       }
     }
+    early_sent = false;
     unchecked.clear();
     for (const auto& a : m->arrays()) {
       const FieldInfo* f = inField(a.name);
@@ -998,6 +1034,48 @@ void Participant::setInterfaceVelocityImposed() {
   m.pin_imposed = true;
 }
 
+void Participant::setEarlyKinematics() {
+  Impl& m = *impl_;
+  m.requireState(Impl::State::Created, "setEarlyKinematics");
+  if (m.grid) {
+    throw UsageError("Participant::setEarlyKinematics: only the lagrange (mesh) participant "
+                     "sends node kinematics");
+  }
+  m.early_offer = true;
+}
+
+bool Participant::earlyKinematicsRequested() const {
+  const Impl& m = *impl_;
+  return m.state == Impl::State::Running && m.current && !m.early_sent &&
+         (m.current->flags & wire::flag::kEarlyKinematics) &&
+         (m.current->flags & wire::flag::kReplyArrays);
+}
+
+void Participant::sendKinematics(std::span<const double> position, std::span<const double> velocity,
+                                 std::span<const double> acceleration) {
+  Impl& m = *impl_;
+  m.requireState(Impl::State::Running, "sendKinematics");
+  if (m.grid) {
+    throw UsageError("Participant::sendKinematics: only the lagrange (mesh) participant sends "
+                     "node kinematics");
+  }
+  const size_t want = 3 * m.node_id.size();
+  const std::span<const double>* arrays[3] = {&position, &velocity, &acceleration};
+  for (int i = 0; i < 3; ++i) {
+    if (arrays[i]->size() != want) {
+      throw UsageError(strf("Participant::sendKinematics: %s has %zu values, this rank has %zu "
+                            "nodes (3 values each)",
+                            kMeshOut[i].name, arrays[i]->size(), m.node_id.size()));
+    }
+  }
+  if (m.early_sent) {
+    throw UsageError("Participant::sendKinematics: called twice in one step (the kinematics "
+                     "of a step go once; call it after the step's velocity and position update)");
+  }
+  if (!earlyKinematicsRequested()) return;  // this STEP did not ask: advance() sends them
+  m.sendEarly(*m.current, position, velocity, acceleration);
+}
+
 std::span<double> Participant::replyData(const std::string& name) {
   Impl& m = *impl_;
   m.requireState(Impl::State::Running, "replyData");
@@ -1051,7 +1129,8 @@ void Participant::advance(double dt) {
                           dt, want));
   }
   m.advanced_at    = now();
-  const double wall = m.advanced_at - m.returned_at;
+  const double wall = m.advanced_at - m.returned_at - m.early_send_s;
+  m.early_send_s    = 0;
   m.sendData(*m.current, wall, dt);
   if (m.current->flags & wire::flag::kFinal) {
     // The run is complete once the coupler confirms (STOP without ABORT).

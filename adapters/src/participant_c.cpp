@@ -105,6 +105,20 @@ celeris_status celeris_write_data(celeris_participant* p, const char* name, cons
   return guard([&] { p->p.writeData(name ? name : "", {values, count}); });
 }
 
+celeris_status celeris_set_early_kinematics(celeris_participant* p) {
+  if (!p) return nullHandle();
+  return guard([&] { p->p.setEarlyKinematics(); });
+}
+
+celeris_status celeris_send_kinematics(celeris_participant* p, const double* position,
+                                       const double* velocity, const double* acceleration,
+                                       size_t count) {
+  if (!p) return nullHandle();
+  return guard([&] {
+    p->p.sendKinematics({position, count}, {velocity, count}, {acceleration, count});
+  });
+}
+
 celeris_status celeris_initialize(celeris_participant* p) {
   if (!p) return nullHandle();
   return guard([&] { p->p.initialize(); });

@@ -51,7 +51,13 @@ inline constexpr uint32_t kReplyArrays = 1u << 0;  ///< STEP: send the state arr
 inline constexpr uint32_t kFinal       = 1u << 1;  ///< STEP: the last step
 inline constexpr uint32_t kTotals      = 1u << 2;  ///< STEP: also send conservation arrays
 inline constexpr uint32_t kNoStep      = 1u << 3;  ///< STEP: only send data, do not step
+/// STEP (to a mesh rank that said early=kinematics): send this step's node kinematics in an
+/// early DATA as soon as they are final, before the rest (docs/protocol.md §4.4)
+inline constexpr uint32_t kEarlyKinematics = 1u << 4;
 inline constexpr uint32_t kMeshChanged = 1u << 0;  ///< DATA: a MESH with a new surface precedes
+/// DATA: the early part of the reply (node_position, node_velocity, node_acceleration only); the
+/// DATA without it follows and leaves those three out
+inline constexpr uint32_t kEarly = 1u << 1;
 inline constexpr uint32_t kAbort       = 1u << 0;  ///< STOP: the run failed
 }  // namespace flag
 

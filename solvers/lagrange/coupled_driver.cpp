@@ -92,6 +92,7 @@ int runCoupled(const scene::Scene& sc, const app::Args& args) {
 
   Participant p("lagrange", sc, part.rank, part.size, args.option("--endpoint"));
   p.setMesh(node_id, owned, hex8, elem_id);
+  p.setEarlyKinematics();  // the node pass's results go while the element pass runs
   p.setSurface(faces, sent_version);
   auto writeAll = [&] {
     p.writeData("node_position", {hook.position(), 3 * N});
@@ -125,7 +126,9 @@ int runCoupled(const scene::Scene& sc, const app::Args& args) {
       }
       const double dt = p.timeStep();
       const auto t0   = Clock::now();
-      hook.step(dt);
+      const std::span<const double> x3(hook.position(), 3 * N), v3(hook.velocity(), 3 * N),
+          a3(hook.acceleration(), 3 * N);
+      hook.step(dt, [&] { p.sendKinematics(x3, v3, a3); });
       refresh(p.needsTotals());
       solve_time += std::chrono::duration<double>(Clock::now() - t0).count();
       log::setStep(solver.steps());

@@ -50,7 +50,8 @@ public:
 
   // --- clock ---------------------------------------------------------------------------------
   double stableDt() const { return s_.stableDt(); }
-  void step(double dt) { s_.step(dt); }
+  /// Solver::step(): `after_nodes` runs between the node pass and the element pass.
+  void step(double dt, const std::function<void()>& after_nodes = {}) { s_.step(dt, after_nodes); }
   double time() const { return s_.time(); }
 
   // --- loads ---------------------------------------------------------------------------------

@@ -526,7 +526,7 @@ void Solver::energyJumpGuard() {
                           p[1], p[2], kmax, std::sqrt(2 * kmax / node_mass_[worst])));
 }
 
-void Solver::step(double dt) {
+void Solver::step(double dt, const std::function<void()>& after_nodes) {
   if (!(dt > 0) || !std::isfinite(dt)) {
     throw PhysicsError(strf("lagrange step %ld: the time step %g is not a positive number", steps_,
                             dt));
@@ -540,6 +540,7 @@ void Solver::step(double dt) {
   time_ += dt;
   dt_prev_ = dt;
   ++steps_;
+  if (after_nodes) after_nodes();
   elementPass(dt);
   energyJumpGuard();
   const auto t2 = clock::now();

@@ -83,8 +83,11 @@ public:
   long limitingElement() const { return limiting_element_; }
   /// Advance by dt (imposed from outside; normally <= stableDt()). Throws PhysicsError, after
   /// the step, naming the first element (index, block, centroid) or node with a negative volume
-  /// or a non-finite value, the step and the time.
-  void step(double dt);
+  /// or a non-finite value, the step and the time. `after_nodes`, when given, is called once
+  /// the node pass has made this step's positions, velocities and accelerations final and
+  /// before the element pass (a coupled solver sends its kinematics there: the coupler starts
+  /// on them while the stresses are updated).
+  void step(double dt, const std::function<void()>& after_nodes = {});
   double time() const { return time_; }
   long steps() const { return steps_; }
   /// Wall time spent in the node pass, the element pass and surface rebuilds, s.

@@ -20,3 +20,6 @@ celeris_unit_test(test_link_channel LIBS celeris_wire SOURCES test_link_channel.
 # on arrival, finiteness in readData()'s copy, each bad value named.
 celeris_unit_test(test_participant_step LIBS celeris_adapter celeris_wire
                   SOURCES test_participant_step.cpp)
+# The body's kinematics early (docs/protocol.md §4.4), the adapter's side, against a fake coupler.
+celeris_unit_test(test_participant_early LIBS celeris_adapter celeris_wire
+                  SOURCES test_participant_early.cpp)

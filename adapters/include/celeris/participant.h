@@ -64,6 +64,14 @@ celeris_status celeris_set_stable_time_step(celeris_participant* p, double dt);
 /* The array is not copied: keep it valid until the next initialize/advance returns. */
 celeris_status celeris_write_data(celeris_participant* p, const char* name, const double* values,
                                   size_t count);
+/* Mesh participant, before initialize: this solver can send a step's node kinematics before its
+ * stress update (docs/protocol.md §4.4; Participant::setEarlyKinematics). */
+celeris_status celeris_set_early_kinematics(celeris_participant* p);
+/* Mesh participant, while ongoing, once the step's positions, velocities and accelerations are
+ * final (3 * nodes values each): sent early if the step asked for them, else nothing happens. */
+celeris_status celeris_send_kinematics(celeris_participant* p, const double* position,
+                                       const double* velocity, const double* acceleration,
+                                       size_t count);
 celeris_status celeris_initialize(celeris_participant* p);
 celeris_status celeris_ongoing(const celeris_participant* p, int* ongoing);
 celeris_status celeris_time_step(const celeris_participant* p, double* dt);

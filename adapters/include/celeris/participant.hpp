@@ -132,6 +132,24 @@ public:
   /// of weight 1 (whose velocity they would not change) and leaves out the work only they need.
   /// A participant that does not call it gets the full force and mass change everywhere.
   void setInterfaceVelocityImposed();
+  /// Mesh participant, before initialize(): this solver can send a step's node kinematics
+  /// (position, velocity, acceleration) as soon as they are final, before its stress update
+  /// (sendKinematics()). Said at HELLO (early=kinematics); the coupler may then ask for them
+  /// early (docs/protocol.md §4.4) and start its work on the background while the solver
+  /// computes its stresses. A participant that does not call it is never asked.
+  void setEarlyKinematics();
+  /// After initialize(), while ongoing(): the current step asks for the kinematics early and
+  /// they have not been sent yet.
+  bool earlyKinematicsRequested() const;
+  /// Mesh participant, while ongoing(), after the step's velocity and position update (and
+  /// before advance()): send node_position, node_velocity and node_acceleration of the step
+  /// being taken (3 values per local node each; the values advance() would send: the solver
+  /// must not change them afterwards in this step). Sent only when earlyKinematicsRequested();
+  /// otherwise nothing happens (advance() sends them as usual). When the coupler asked and the
+  /// solver did not call it, advance() sends them early on its behalf from writeData()'s
+  /// arrays. Throws UsageError for wrong sizes, a grid participant, or a second call in a step.
+  void sendKinematics(std::span<const double> position, std::span<const double> velocity,
+                      std::span<const double> acceleration);
   /// Registration, mesh exchange, initial data; returns when the first step is known.
   /// Preconditions: setGrid or setMesh (+ setSurface), setStableTimeStep, and the initial
   /// writeData of every array the participant writes.

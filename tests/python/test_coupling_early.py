@@ -1,0 +1,67 @@
+"""The body's kinematics early (docs/protocol.md §4.4): with celeris-lagrange sending each step's
+positions, velocities and accelerations after its node pass, and the coupler sampling, depositing
+and pinning on them while the body's element pass runs, the seed scene's coupled run is the same,
+bit for bit, as when the body offers nothing early (CELERIS_EARLY=off: every dataset and
+attribute of euler.h5, lagrange.h5 and coupler.h5 but the wall-clock series); every early step
+brings one more message per lagrange rank, and every pin made early is the one used. Under
+css-offset with one lagrange rank (the body copied whole) and under css with two (its ranks'
+parts placed by their maps)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import celeris
+from celeris.launch import executable
+
+from h5_files import contents
+
+h5py = pytest.importorskip("h5py")
+
+REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.skipif(
+    not all(executable(n).exists() for n in ("coupler", "euler", "lagrange")),
+    reason="the coupled executables are not built")
+
+
+def run(tmp_path: Path, name: str, overrides: dict) -> tuple[Path, dict]:
+    scene = celeris.Scene.load(REPO / "configs" / "shock_tube_impedance.yaml").with_overrides(
+        {"scene.end_time": 1.0e-6, "output.every": 5e-7, **overrides})
+    out = tmp_path / name
+    r = celeris.run(scene, out)
+    assert r.exit_code == 0, r.summary.get("reason")
+    return out, json.loads((out / "log" / "coupler.summary.json").read_text())
+
+
+@pytest.mark.parametrize("overrides, ranks", [
+    ({}, 1),
+    ({"coupling.scheme": "css", "lagrange.ranks": 2}, 2),
+], ids=["css-offset-1-rank", "css-2-ranks"])
+def test_early_kinematics_change_no_bit(tmp_path, monkeypatch, overrides, ranks):
+    on_dir, on = run(tmp_path, "early", overrides)
+    monkeypatch.setenv("CELERIS_EARLY", "off")
+    off_dir, off = run(tmp_path, "off", overrides)
+    e_on  = on["timing"]["coupler_phases_ms_per_step"]["early"]
+    e_off = off["timing"]["coupler_phases_ms_per_step"]["early"]
+    print(f"{on['steps']} steps: early {e_on}")
+    assert on["steps"] == off["steps"] > 50
+    # every step but the first (initial totals), the output steps' and the last asks early
+    assert on["steps"] - 4 <= e_on["steps"] < on["steps"]
+    assert e_off["steps"] == e_off["method_runs"] == 0
+    # the early pins (made while the body computed) are the ones the force used
+    assert e_on["pin_used"] == e_on["method_runs"] >= 1
+    assert e_on["pin_redone"] == 0
+    # one early DATA per lagrange rank and early step, nothing else more
+    assert (on["traffic"]["received"]["messages"] - off["traffic"]["received"]["messages"]
+            == ranks * e_on["steps"])
+    assert on["traffic"]["sent"]["messages"] == off["traffic"]["sent"]["messages"]
+    for name in ("euler.h5", "lagrange.h5", "coupler.h5"):
+        a, b = contents(on_dir / name), contents(off_dir / name)
+        assert a.keys() == b.keys(), name
+        for k in a:
+            assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, (name, k)
+            assert (a[k] == b[k]).all() or a[k].dtype.kind == "f" and (
+                (a[k] == b[k]) | (a[k] != a[k]) & (b[k] != b[k])).all(), (name, k)
