@@ -314,11 +314,14 @@ private:
         if (m.flags & wire::flag::kEarly) {
           // the kinematics of the outstanding step, ahead of the rest (docs/protocol.md §4.4)
           if (k.awaiting < 0 || m.step != k.awaiting || !k.early_asked || k.early_data) {
-            reply(peer, strf("rejected early DATA for step %lld: no early kinematics of that "
-                             "step are outstanding",
-                             static_cast<long long>(m.step)));
-            fail(strf("%s sent early DATA for step %lld, which was not asked for, %s",
-                      who(k).c_str(), static_cast<long long>(m.step), when().c_str()));
+            const bool again = k.early_data && m.step == k.awaiting;
+            reply(peer, strf("rejected early DATA for step %lld: %s",
+                             static_cast<long long>(m.step),
+                             again ? "the kinematics of that step came already"
+                                   : "no early kinematics of that step are outstanding"));
+            fail(strf("%s sent early DATA for step %lld, %s, %s", who(k).c_str(),
+                      static_cast<long long>(m.step),
+                      again ? "a second time" : "which was not asked for", when().c_str()));
           }
           k.early_data = std::move(m);
           return;

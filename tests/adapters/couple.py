@@ -51,6 +51,9 @@ def main() -> int:
     ap.add_argument("--intrude", type=float, help="SECONDS: a stranger sends bad frames then")
     ap.add_argument("--mismatch", help="key=value: start the lagrange dummy with this override "
                                        "(another scene); the coupler must refuse it")
+    ap.add_argument("--rogue", choices=["unasked", "missing", "twice"],
+                    help="the lagrange rank is tests/coupler/rogue_lagrange.cpp breaking the "
+                         "early-kinematics rules that way; the coupler must refuse it")
     ap.add_argument("--within", type=float, default=5.0,
                     help="s the run may take to end after the fault")
     ap.add_argument("--timeout", type=float, default=120.0)
@@ -91,6 +94,9 @@ def main() -> int:
     for w in args.wrap:
         name, _, wrapper = w.partition("=")
         cmds[name] = wrapper.split() + cmds[name]
+    if args.rogue:
+        cmds["lagrange"] = ([str(BUILD / "bin" / "coupler_rogue_lagrange"), args.rogue] + geometry
+                            + ["--endpoint", endpoint])
     if args.mismatch:
         other = out / "other_scene.yaml"
         Scene.load(args.scene, args.set + [args.mismatch]).save(other)
@@ -168,6 +174,15 @@ def main() -> int:
               f"the reason names the refused rank and the scene mismatch: {reason!r}")
         lag = (out / "log" / "lagrange.log").read_text()
         check("refused" in lag and "same scene" in lag, "the participant was told why")
+    elif args.rogue:
+        reason = summary.get("reason", "")
+        said = {"unasked": "which was not asked for", "twice": "a second time",
+                "missing": "without the early kinematics it was asked for"}[args.rogue]
+        check(codes.get("coupler") == 1, f"the coupler exited 1 ({codes.get('coupler')})")
+        check(codes.get("lagrange") == 0, "the rogue rank was answered with ERROR")
+        check(codes.get("euler", 0) != 0, "the other participant was stopped")
+        check(summary.get("status") == "failed" and "lagrange rank 0" in reason and said in reason
+              and "step" in reason, f"the reason names the rank and the fault: {reason!r}")
     elif fault is None:
         check(all(c == 0 for c in codes.values()) and len(codes) == 3,
               f"every process exited 0: {codes}")

@@ -3,6 +3,8 @@
 celeris_unit_test(test_mifem_kernels LIBS celeris_coupler_lib SOURCES test_mifem_kernels.cpp)
 add_executable(coupler_intruder intruder.cpp)
 target_link_libraries(coupler_intruder PRIVATE celeris_wire)
+add_executable(coupler_rogue_lagrange rogue_lagrange.cpp)
+target_link_libraries(coupler_rogue_lagrange PRIVATE celeris_wire celeris_core)
 
 # Faults (docs/protocol.md §5): kill -9 or SIGSTOP of each process mid-run ends the run within
 # 5 s, non-zero, with the coupler's summary naming who and when; strangers' bad frames are
@@ -27,3 +29,10 @@ celeris_launch_test(coupler_busy_participant_is_not_lost TIMEOUT 60
 celeris_launch_test(coupler_refuses_another_scene TIMEOUT 60
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/adapters/couple.py
           --mismatch lagrange.mesh.cells=[7,6,4])
+# The early kinematics' rules (docs/protocol.md §4.4): a lagrange rank that sends an early DATA
+# nobody asked for, sends it twice, or answers an EARLY_KINEMATICS STEP without it is refused with
+# an ERROR and the run ends naming it.
+foreach(mode unasked missing twice)
+  celeris_launch_test(coupler_refuses_early_${mode} TIMEOUT 60
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/adapters/couple.py --rogue ${mode})
+endforeach()
