@@ -140,6 +140,14 @@ void expectArray(const Message& m, const char* name, const std::vector<double>& 
   for (size_t i = 0; i < want.size(); ++i) EXPECT_EQ(got[i], want[i]) << name << "[" << i << "]";
 }
 
+/// `m` carries the three node arrays with exactly these values.
+void expectKinematics(const Message& m, const std::vector<double>& x, const std::vector<double>& v,
+                      const std::vector<double>& a) {
+  expectArray(m, "node_position", x, 3);
+  expectArray(m, "node_velocity", v, 3);
+  expectArray(m, "node_acceleration", a, 3);
+}
+
 constexpr uint32_t kAsk = flag::kReplyArrays | flag::kEarlyKinematics;
 
 TEST(ParticipantEarly, SentKinematicsGoFirstAndTheDataCarriesTheRest) {
@@ -163,9 +171,7 @@ TEST(ParticipantEarly, SentKinematicsGoFirstAndTheDataCarriesTheRest) {
   ASSERT_EQ(d.size(), 2u);
   EXPECT_TRUE(d[0].flags & flag::kEarly);
   EXPECT_EQ(d[0].step, 1);
-  expectArray(d[0], "node_position", x, 3);
-  expectArray(d[0], "node_velocity", v, 3);
-  expectArray(d[0], "node_acceleration", a, 3);
+  expectKinematics(d[0], x, v, a);
   EXPECT_FALSE(d[0].has("element_stress"));
   EXPECT_FALSE(d[1].flags & flag::kEarly);
   EXPECT_EQ(d[1].step, 1);
@@ -186,9 +192,7 @@ TEST(ParticipantEarly, AdvanceSendsThemEarlyWhenTheSolverDidNot) {
   const auto& d = fake.data();
   ASSERT_EQ(d.size(), 2u);
   EXPECT_TRUE(d[0].flags & flag::kEarly);
-  expectArray(d[0], "node_position", b.x, 3);
-  expectArray(d[0], "node_velocity", b.v, 3);
-  expectArray(d[0], "node_acceleration", b.a, 3);
+  expectKinematics(d[0], b.x, b.v, b.a);
   EXPECT_FALSE(d[1].has("node_velocity"));
   expectArray(d[1], "element_stress", b.stress, 6);
 }

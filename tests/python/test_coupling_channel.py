@@ -16,7 +16,7 @@ import pytest
 import celeris
 from celeris.launch import executable
 
-from h5_files import contents
+from h5_files import assert_runs_bitwise_equal
 
 h5py = pytest.importorskip("h5py")
 
@@ -53,13 +53,7 @@ def test_the_channel_carries_every_message_and_changes_no_bit(tmp_path, monkeypa
     assert tz["sent"]["channel_messages"] == tz["received"]["channel_messages"] == 0
     assert tp["sent"]["messages"] == tz["sent"]["messages"]
     assert tp["received"]["messages"] == tz["received"]["messages"]
-    for name in ("euler.h5", "lagrange.h5", "coupler.h5"):
-        a, b = contents(pipe_dir / name), contents(zmq_dir / name)
-        assert a.keys() == b.keys(), name
-        for k in a:
-            assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, (name, k)
-            assert (a[k] == b[k]).all() or a[k].dtype.kind == "f" and (
-                (a[k] == b[k]) | (a[k] != a[k]) & (b[k] != b[k])).all(), (name, k)
+    assert assert_runs_bitwise_equal(pipe_dir, zmq_dir) > 50
 
 
 def test_a_tcp_run_uses_zeromq_only(tmp_path):

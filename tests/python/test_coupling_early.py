@@ -17,7 +17,7 @@ import pytest
 import celeris
 from celeris.launch import executable
 
-from h5_files import contents
+from h5_files import assert_runs_bitwise_equal
 
 h5py = pytest.importorskip("h5py")
 
@@ -58,10 +58,4 @@ def test_early_kinematics_change_no_bit(tmp_path, monkeypatch, overrides, ranks)
     assert (on["traffic"]["received"]["messages"] - off["traffic"]["received"]["messages"]
             == ranks * e_on["steps"])
     assert on["traffic"]["sent"]["messages"] == off["traffic"]["sent"]["messages"]
-    for name in ("euler.h5", "lagrange.h5", "coupler.h5"):
-        a, b = contents(on_dir / name), contents(off_dir / name)
-        assert a.keys() == b.keys(), name
-        for k in a:
-            assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, (name, k)
-            assert (a[k] == b[k]).all() or a[k].dtype.kind == "f" and (
-                (a[k] == b[k]) | (a[k] != a[k]) & (b[k] != b[k])).all(), (name, k)
+    assert assert_runs_bitwise_equal(on_dir, off_dir) > 50
