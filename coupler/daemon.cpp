@@ -545,6 +545,7 @@ private:
   /// earlyWork(): a new surface (MESH) that comes while the method reads the body is applied
   /// after it (surfaceChanged() rebuilds the body)
   bool defer_surface_ = false;
+  long early_deferred_ = 0;  ///< of them, the surfaces applied after the early work
   std::vector<std::string> deferred_surface_;
   Box3 windowAround() const;
   void mirrorSymmetryPlanes();
@@ -1222,6 +1223,7 @@ void Daemon::earlyWork(double v_shift, double& t_comp) {
   busy();  // when the body finished, if not seen yet
   defer_surface_ = false;
   for (const std::string& id : deferred_surface_) surfaceChanged(rank(id));
+  early_deferred_ += static_cast<long>(deferred_surface_.size());
   deferred_surface_.clear();
   // the part after the body's DATA came is the coupler's compute; the rest overlapped the body
   const double after = std::max(0.0, t1 - std::max(t0, std::min(done_at, t1)));
@@ -2144,6 +2146,7 @@ void Daemon::coupledLoop() {
     early["method_runs"]            = static_cast<double>(m1.early_runs - method0.early_runs);
     early["pin_used"]   = static_cast<double>(m1.early_pin_used - method0.early_pin_used);
     early["pin_redone"] = static_cast<double>(m1.early_pin_redone - method0.early_pin_redone);
+    early["surfaces_deferred"] = static_cast<double>(early_deferred_);
     ph["early"] = early;
     phase_timing_ = ph;
   }

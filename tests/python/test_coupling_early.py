@@ -5,7 +5,8 @@ bit for bit, as when the body offers nothing early (CELERIS_EARLY=off: every dat
 attribute of euler.h5, lagrange.h5 and coupler.h5 but the wall-clock series); every early step
 brings one more message per lagrange rank, and every pin made early is the one used. Under
 css-offset with one lagrange rank (the body copied whole) and under css with two (its ranks'
-parts placed by their maps)."""
+parts placed by their maps), and with a slab that erodes (a new surface every few steps: the
+early pin, made for the body before the MESH, is made again)."""
 
 from __future__ import annotations
 
@@ -36,10 +37,17 @@ def run(tmp_path: Path, name: str, overrides: dict) -> tuple[Path, dict]:
     return out, json.loads((out / "log" / "coupler.summary.json").read_text())
 
 
+# the slab of the seed as a weak J2 solid that fails at 1 % plastic strain behind the shock
+ERODING = {"scene.end_time": 4.0e-6, "output.every": 1.0e-6, "lagrange.materials": {"slab": {
+    "model": "mie-gruneisen-j2", "density": 1000, "c0": 1414.2, "s": 0.0, "gamma0": 0.0, "b": 0.0,
+    "shear_modulus": 0.6e9, "yield_stress": 1.0e6, "failure_strain": 0.01}}}
+
+
 @pytest.mark.parametrize("overrides, ranks", [
     ({}, 1),
     ({"coupling.scheme": "css", "lagrange.ranks": 2}, 2),
-], ids=["css-offset-1-rank", "css-2-ranks"])
+    (ERODING, 1),
+], ids=["css-offset-1-rank", "css-2-ranks", "eroding"])
 def test_early_kinematics_change_no_bit(tmp_path, monkeypatch, overrides, ranks):
     on_dir, on = run(tmp_path, "early", overrides)
     monkeypatch.setenv("CELERIS_EARLY", "off")
@@ -51,9 +59,15 @@ def test_early_kinematics_change_no_bit(tmp_path, monkeypatch, overrides, ranks)
     # every step but the first (initial totals), the output steps' and the last asks early
     assert on["steps"] - 4 <= e_on["steps"] < on["steps"]
     assert e_off["steps"] == e_off["method_runs"] == 0
-    # the early pins (made while the body computed) are the ones the force used
-    assert e_on["pin_used"] == e_on["method_runs"] >= 1
-    assert e_on["pin_redone"] == 0
+    # the early pins (made while the body computed) are the ones the force used, but for the
+    # steps whose body a new surface rebuilt
+    surfaces = (on_dir / "log" / "coupler.log").read_text().count("sent a new surface")
+    assert surfaces == (off_dir / "log" / "coupler.log").read_text().count("sent a new surface")
+    assert e_on["pin_used"] + e_on["pin_redone"] == e_on["method_runs"] >= 1
+    if overrides is ERODING:
+        assert surfaces >= 3 and 1 <= e_on["pin_redone"] <= surfaces
+    else:
+        assert surfaces == 0 and e_on["pin_redone"] == 0
     # one early DATA per lagrange rank and early step, nothing else more
     assert (on["traffic"]["received"]["messages"] - off["traffic"]["received"]["messages"]
             == ranks * e_on["steps"])
