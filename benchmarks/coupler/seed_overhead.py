@@ -11,7 +11,8 @@ then the best round of each and its ratio to the first variant (the baseline of 
 A variant is NAME=KEY=VALUE[,KEY=VALUE...] (scene overrides; empty for the scene as it is);
 `--env NAME=VAR=VALUE` sets an environment variable for that variant's processes, e.g. another
 build (`--env main=CELERIS_BUILD_DIR=/tmp/main-build --env main=LD_LIBRARY_PATH=/tmp/main-build/lib`)
-or `CELERIS_CHANNEL=off` (no direct channel, docs/protocol.md §8). Wall numbers depend on the
+or `CELERIS_CHANNEL=off` (no direct channel, docs/protocol.md §8) or `CELERIS_EARLY=off` (the body
+sends no early kinematics, §4.4: `--variant off= --env off=CELERIS_EARLY=off`). Wall numbers depend on the
 load: `uptime` is printed with every round.
 """
 
@@ -88,6 +89,12 @@ def main() -> int:
                       f"{row['euler_ms']:.2f} ms, lagrange {row['lagrange_ms']:.2f}, coupler "
                       f"{row['coupler_ms']:.2f} (messages {row['messages_ms']:.2f}), waiting "
                       f"{row['wait_ms']:.2f}: overhead {100 * row['overhead']:.1f} %", flush=True)
+                early = t.get("coupler_phases_ms_per_step", {}).get("early", {})
+                if early.get("steps"):
+                    print(f"    early kinematics (docs/protocol.md §4.4): {early['steps']:.0f} steps, "
+                          f"the coupler's work beside the body {early['overlapped_ms_per_step']:.2f} ms "
+                          f"and after its DATA {early['after_ms_per_step']:.2f} ms per step; pins "
+                          f"used {early['pin_used']:.0f}, redone {early['pin_redone']:.0f}", flush=True)
                 if a.legs:
                     legs = json.loads((Path(tmp) / f"{name}_{rnd}" / "log" / "coupler.summary.json")
                                       .read_text())["timing"].get("legs_median_us", {})
