@@ -150,12 +150,22 @@ void expectKinematics(const Message& m, const std::vector<double>& x, const std:
 
 constexpr uint32_t kAsk = flag::kReplyArrays | flag::kEarlyKinematics;
 
-TEST(ParticipantEarly, SentKinematicsGoFirstAndTheDataCarriesTheRest) {
-  const std::string ep = endpoint("sent");
-  FakeCoupler fake(ep, kAsk);
+/// A fake coupler that sends one STEP with `flags` and the body's participant (`early`: it
+/// offers the kinematics early), initialized: the STEP is current.
+struct Session {
+  Session(const char* tag, uint32_t flags, bool early)
+      : ep(endpoint(tag)), fake(ep, flags), p(b.participant(ep, early)) {
+    p.initialize();
+  }
+  std::string ep;
+  FakeCoupler fake;
   Body b;
-  auto p = b.participant(ep, true);
-  p.initialize();
+  celeris::Participant p;
+};
+
+TEST(ParticipantEarly, SentKinematicsGoFirstAndTheDataCarriesTheRest) {
+  Session s("sent", kAsk, true);
+  auto& [ep, fake, b, p] = s;
   EXPECT_EQ(fake.hello_early, "kinematics");
   ASSERT_TRUE(p.earlyKinematicsRequested());
   // the step's kinematics, other values than the written ones: the early DATA carries these
@@ -183,11 +193,8 @@ TEST(ParticipantEarly, SentKinematicsGoFirstAndTheDataCarriesTheRest) {
 }
 
 TEST(ParticipantEarly, AdvanceSendsThemEarlyWhenTheSolverDidNot) {
-  const std::string ep = endpoint("late");
-  FakeCoupler fake(ep, kAsk);
-  Body b;
-  auto p = b.participant(ep, true);
-  p.initialize();
+  Session s("late", kAsk, true);
+  auto& [ep, fake, b, p] = s;
   p.advance(p.timeStep());
   const auto& d = fake.data();
   ASSERT_EQ(d.size(), 2u);
@@ -198,11 +205,8 @@ TEST(ParticipantEarly, AdvanceSendsThemEarlyWhenTheSolverDidNot) {
 }
 
 TEST(ParticipantEarly, AStepThatDoesNotAskGetsEverythingInOneData) {
-  const std::string ep = endpoint("unasked");
-  FakeCoupler fake(ep, flag::kReplyArrays);
-  Body b;
-  auto p = b.participant(ep, true);
-  p.initialize();
+  Session s("unasked", flag::kReplyArrays, true);
+  auto& [ep, fake, b, p] = s;
   EXPECT_FALSE(p.earlyKinematicsRequested());
   std::vector<double> x(b.x.size(), -5.0);
   p.sendKinematics(x, b.v, b.a);  // not asked: nothing goes
@@ -216,37 +220,21 @@ TEST(ParticipantEarly, AStepThatDoesNotAskGetsEverythingInOneData) {
 }
 
 TEST(ParticipantEarly, HelloSaysItOnlyWhenOfferedAndNotSwitchedOff) {
-  Body b;
-  {
-    const std::string ep = endpoint("plain");
-    FakeCoupler fake(ep, flag::kReplyArrays);
-    auto p = b.participant(ep, false);
-    p.initialize();
-    EXPECT_TRUE(fake.hello_seen);
-    EXPECT_EQ(fake.hello_early, "");
-    p.advance(p.timeStep());
-    EXPECT_EQ(fake.data().size(), 1u);
-  }
-  {
-    ::setenv("CELERIS_EARLY", "off", 1);
-    const std::string ep = endpoint("off");
-    FakeCoupler fake(ep, flag::kReplyArrays);
-    auto p = b.participant(ep, true);
-    p.initialize();
+  for (const bool switched_off : {false, true}) {
+    // not offered; offered but CELERIS_EARLY=off in the environment
+    if (switched_off) ::setenv("CELERIS_EARLY", "off", 1);
+    Session s(switched_off ? "off" : "plain", flag::kReplyArrays, switched_off);
     ::unsetenv("CELERIS_EARLY");
-    EXPECT_TRUE(fake.hello_seen);
-    EXPECT_EQ(fake.hello_early, "");
-    p.advance(p.timeStep());
-    EXPECT_EQ(fake.data().size(), 1u);
+    EXPECT_TRUE(s.fake.hello_seen);
+    EXPECT_EQ(s.fake.hello_early, "");
+    s.p.advance(s.p.timeStep());
+    EXPECT_EQ(s.fake.data().size(), 1u);
   }
 }
 
 TEST(ParticipantEarly, WrongSizesAndAGridParticipantAreUsageErrors) {
-  const std::string ep = endpoint("sizes");
-  FakeCoupler fake(ep, kAsk);
-  Body b;
-  auto p = b.participant(ep, true);
-  p.initialize();
+  Session s("sizes", kAsk, true);
+  auto& [ep, fake, b, p] = s;
   std::vector<double> short_v(3 * kNodes - 1, 0.0);
   try {
     p.sendKinematics(b.x, short_v, b.a);
