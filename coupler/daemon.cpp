@@ -1916,6 +1916,19 @@ void Daemon::coupledLoop() {
   // offered them and the method has work for them
   bool early_ok = !lagrange_.empty();
   for (const std::string& r : lagrange_) early_ok = early_ok && rank(r).early;
+  {
+    // CELERIS_EARLY=always asks even when the method has no use for them (tests of the path)
+    const char* env    = std::getenv("CELERIS_EARLY");
+    const bool always  = env && std::strcmp(env, "always") == 0;
+    const bool useful  = method_->earlyUseful(bg_);
+    if (early_ok && !useful && !always) {
+      log::info("the lagrange ranks offer their kinematics early; %s has no use for them here "
+                "(it has with coupling.interface_velocity: pin and a background that imposes "
+                "it): not asked",
+                coupling_.method.c_str());
+    }
+    early_ok = early_ok && (useful || always);
+  }
   const PhaseTimes method0 = method_->phaseTimes();
   const double loop_start = now();
   while (t < t_end * (1 - 1e-12)) {

@@ -64,6 +64,12 @@ public:
   /// backgroundForce() then uses what was done if the body's state, the window and v_shift are
   /// those foreseen (and does it anew otherwise: the results never depend on it). Returns
   /// false when nothing was done.
+  /// Whether early() can do work for this background (the daemon asks the body for its early
+  /// kinematics only then: an unused early DATA is a message per step for nothing).
+  virtual bool earlyUseful(const Background& bg) const {
+    (void)bg;
+    return false;
+  }
   virtual bool early(Background& bg, const Body& body, double v_shift,
                      const std::function<bool()>& body_busy) {
     (void)bg, (void)body, (void)v_shift, (void)body_busy;

@@ -182,6 +182,9 @@ public:
                   dt, stats.counts, background_stress_);
   }
 
+  bool earlyUseful(const Background& bg) const override {
+    return pin_ && cells_ && bg.pin_imposed;  // the split deposit and pin (early())
+  }
   bool early(Background& bg, const Body& body, double v_shift,
              const std::function<bool()>& body_busy) override {
     pin_done_ = false;

@@ -1,11 +1,13 @@
 # The solver dummies (adapters/examples) couple with each other through celeris-coupler: every
 # pairing of the C, C++ and Python dummies as background and body, with the dummies' closed-form
-# checks (traction balance and virial, zero coupling force, artificial volume, mass change).
+# checks (traction balance and virial, zero coupling force, artificial volume, mass change). The
+# C and Python bodies send their kinematics early (docs/protocol.md §4.4), asked for although
+# the dummies' scene has no use for them (--ask-early), the C++ body does not.
 foreach(euler cpp c py)
   foreach(lagrange cpp c py)
     celeris_launch_test(adapter_dummies_${euler}_${lagrange} TIMEOUT 60
       COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/couple.py
-              --euler ${euler} --lagrange ${lagrange})
+              --euler ${euler} --lagrange ${lagrange} --ask-early)
   endforeach()
 endforeach()
 

@@ -51,6 +51,10 @@ def main() -> int:
     ap.add_argument("--intrude", type=float, help="SECONDS: a stranger sends bad frames then")
     ap.add_argument("--mismatch", help="key=value: start the lagrange dummy with this override "
                                        "(another scene); the coupler must refuse it")
+    ap.add_argument("--ask-early", action="store_true",
+                    help="CELERIS_EARLY=always: the coupler asks a body that offers them for its "
+                         "kinematics early even when its method has no use for them "
+                         "(docs/protocol.md §4.4), so that the adapters' early path runs")
     ap.add_argument("--rogue", choices=["unasked", "missing", "twice"],
                     help="the lagrange rank is tests/coupler/rogue_lagrange.cpp breaking the "
                          "early-kinematics rules that way; the coupler must refuse it")
@@ -102,6 +106,8 @@ def main() -> int:
         Scene.load(args.scene, args.set + [args.mismatch]).save(other)
         cmds["lagrange"][cmds["lagrange"].index(scene_file)] = str(other)
     env = dict(os.environ, PYTHONPATH=str(REPO / "python"), CELERIS_BUILD_DIR=str(BUILD))
+    if args.ask_early or args.rogue:
+        env["CELERIS_EARLY"] = "always"
     procs: dict[str, subprocess.Popen] = {}
     logs = {}
     t0 = time.monotonic()

@@ -56,8 +56,8 @@ def test_early_kinematics_change_no_bit(tmp_path, monkeypatch, overrides, ranks)
     e_off = off["timing"]["coupler_phases_ms_per_step"]["early"]
     print(f"{on['steps']} steps: early {e_on}")
     assert on["steps"] == off["steps"] > 50
-    # every step but the first (initial totals), the output steps' and the last asks early
-    assert on["steps"] - 4 <= e_on["steps"] < on["steps"]
+    # every step but those with totals (the first, the output times') and the last asks early
+    assert 0.9 * on["steps"] <= e_on["steps"] < on["steps"]
     assert e_off["steps"] == e_off["method_runs"] == 0
     # the early pins (made while the body computed) are the ones the force used, but for the
     # steps whose body a new surface rebuilt
@@ -73,3 +73,24 @@ def test_early_kinematics_change_no_bit(tmp_path, monkeypatch, overrides, ranks)
             == ranks * e_on["steps"])
     assert on["traffic"]["sent"]["messages"] == off["traffic"]["sent"]["messages"]
     assert assert_runs_bitwise_equal(on_dir, off_dir) > 50
+
+
+def test_a_method_without_use_for_them_does_not_ask(tmp_path):
+    # the solver dummies' scene (mIFEM without pin): the C body offers its kinematics early, the
+    # coupler does not ask for them (a message per step for nothing) unless told to
+    # (CELERIS_EARLY=always, couple.py --ask-early), and then they come
+    import subprocess
+    import sys
+    steps = {}
+    for ask in (False, True):
+        out = tmp_path / ("ask" if ask else "plain")
+        cmd = [sys.executable, str(REPO / "tests" / "adapters" / "couple.py"), "--euler", "cpp",
+               "--lagrange", "c", "--out", str(out)] + (["--ask-early"] if ask else [])
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+        s = json.loads((out / "log" / "coupler.summary.json").read_text())
+        steps[ask] = (s["steps"], s["timing"]["coupler_phases_ms_per_step"]["early"]["steps"])
+        said = "has no use for them here" in (out / "log" / "coupler.log").read_text()
+        assert said != ask
+    assert steps[False][1] == 0
+    assert 0.8 * steps[True][0] <= steps[True][1] < steps[True][0]
