@@ -388,7 +388,13 @@ void Link::duties(Clock::time_point t) {
     sendNet("", hb);
   }
   for (const auto& g : gone) reportLost(g, strf("silent for %.1f s", expiry_));
-  for (const auto& c : closed) reportLost(c, "its connection closed");
+  for (const auto& c : closed) {
+    // its channel may still hold its last messages (a BYE before it exited): they come first,
+    // and its EOF then tells the loss itself
+    auto ch = channels_.find(c);
+    if (ch != channels_.end()) readChannel(c, ch->second);
+    if (watched_.count(c)) reportLost(c, "its connection closed");
+  }
   next_beat_ = t + std::chrono::microseconds(static_cast<long>(interval_ * 1e6));
 }
 

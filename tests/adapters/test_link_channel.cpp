@@ -247,6 +247,39 @@ TEST(LinkChannel, AKilledPeerIsSeenAtOnceThroughItsChannel) {
   EXPECT_NE(ev.error.find("its channel closed"), std::string::npos) << ev.error;
 }
 
+TEST(LinkChannel, ThePeersLastMessagesComeBeforeItsLoss) {
+  // a participant sends its last messages (here MESH and BYE) by its channel and exits while
+  // the router reads nothing; its next heartbeat to it fails (its ZeroMQ connection is gone):
+  // what the channel holds must come first, then the loss. (The same order when the user
+  // thread's receive() does the heartbeats, between two messages, is kept by the same rule in
+  // Link::duties(); that interleaving, seen at the end of coupled runs as "euler rank 0 stopped
+  // answering ... (its connection closed)" after its BYE, is not reproducible on demand here.)
+  const std::string ep = endpoint();
+  const pid_t child = fork();
+  if (child == 0) {
+    Link dealer(Link::Kind::Dealer, ep, "euler:0", {1.0, 10});
+    auto offer = ChannelOffer::create();
+    dealer.send("", hello(offer));
+    useWelcome(dealer, offer);
+    dealer.send("", dataWith(Type::Mesh, 0, 4));
+    dealer.send("", Message(Type::Bye));
+    _exit(0);  // no close of the link: the process ends, as one killed after its last send
+  }
+  Link router(Link::Kind::Router, ep, "", {0.05, 100});  // heartbeats every 50 ms
+  welcome(router, true, false);
+  int status = 0;
+  waitpid(child, &status, 0);
+  // a few heartbeat intervals without reading: the next receive() beats first
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::vector<Link::Event> evs;
+  for (int i = 0; i < 3; ++i) evs.push_back(next(router, 5.0));
+  ASSERT_EQ(evs[0].kind, K::Message) << evs[0].error;
+  EXPECT_EQ(evs[0].message.type, Type::Mesh);
+  ASSERT_EQ(evs[1].kind, K::Message) << evs[1].error;
+  EXPECT_EQ(evs[1].message.type, Type::Bye);
+  EXPECT_EQ(evs[2].kind, K::PeerLost);
+}
+
 TEST(LinkChannel, APeerToldZmqUsesZeroMqOnly) {
   // the daemon answers channel=zmq for a rank on another host or over tcp (coupler/daemon.cpp)
   const std::string ep = endpoint();
