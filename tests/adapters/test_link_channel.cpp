@@ -117,6 +117,23 @@ bool payloadIs(const Message& m, long step, size_t n) {
   return true;
 }
 
+/// A participant rank in a child process: HELLO offering a channel, WELCOME, a MESH by the
+/// channel, then `last` (its final sends); returns the child's pid (the parent's side).
+template <class Last>
+pid_t childPeer(const std::string& ep, Last last) {
+  const pid_t child = fork();
+  if (child == 0) {
+    Link dealer(Link::Kind::Dealer, ep, "euler:0", {1.0, 10});
+    auto offer = ChannelOffer::create();
+    dealer.send("", hello(offer));
+    useWelcome(dealer, offer);
+    dealer.send("", dataWith(Type::Mesh, 0, 4));
+    last(dealer);
+    _exit(0);  // no close of the link: the process ends, as one killed after its last send
+  }
+  return child;
+}
+
 }  // namespace
 
 TEST(LinkChannel, SwitchOverKeepsWelcomeFirstAndMeshBeforeData) {
@@ -220,16 +237,7 @@ TEST(LinkChannel, BytesThatAreNoRecordAreMalformedNamingThePeer) {
 
 TEST(LinkChannel, AKilledPeerIsSeenAtOnceThroughItsChannel) {
   const std::string ep = endpoint();
-  const pid_t child = fork();
-  if (child == 0) {
-    Link dealer(Link::Kind::Dealer, ep, "euler:0", {1.0, 10});
-    auto offer = ChannelOffer::create();
-    dealer.send("", hello(offer));
-    useWelcome(dealer, offer);
-    dealer.send("", dataWith(Type::Mesh, 0, 4));
-    pause();  // killed here
-    _exit(0);
-  }
+  const pid_t child  = childPeer(ep, [](Link&) { pause(); });  // killed there
   Link router(Link::Kind::Router, ep, "", {1.0, 10});  // heartbeats would take 10 s
   const std::string peer = welcome(router, true, false);
   auto mesh = next(router);
@@ -255,16 +263,7 @@ TEST(LinkChannel, ThePeersLastMessagesComeBeforeItsLoss) {
   // Link::duties(); that interleaving, seen at the end of coupled runs as "euler rank 0 stopped
   // answering ... (its connection closed)" after its BYE, is not reproducible on demand here.)
   const std::string ep = endpoint();
-  const pid_t child = fork();
-  if (child == 0) {
-    Link dealer(Link::Kind::Dealer, ep, "euler:0", {1.0, 10});
-    auto offer = ChannelOffer::create();
-    dealer.send("", hello(offer));
-    useWelcome(dealer, offer);
-    dealer.send("", dataWith(Type::Mesh, 0, 4));
-    dealer.send("", Message(Type::Bye));
-    _exit(0);  // no close of the link: the process ends, as one killed after its last send
-  }
+  const pid_t child  = childPeer(ep, [](Link& dealer) { dealer.send("", Message(Type::Bye)); });
   Link router(Link::Kind::Router, ep, "", {0.05, 100});  // heartbeats every 50 ms
   welcome(router, true, false);
   int status = 0;
