@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
 
 #include "adapters/src/channel.hpp"
 #include "adapters/src/link.hpp"
@@ -534,7 +535,13 @@ private:
   /// ERROR and the end of the run for the first non-finite value of `names` in `m`, naming the
   /// node or element, its last position, the step and time.
   void guardLagrange(Rank& k, const Message& m, size_t part_index,
-                     std::initializer_list<const char*> names);
+                     std::span<const char* const> names);
+  /// the body's DATA arrays: all of them, the early DATA's, those of a DATA after early ones
+  static constexpr const char* kStateArrays[] = {"node_position", "node_velocity",
+                                                 "node_acceleration", "element_stress",
+                                                 "element_density"};
+  static constexpr std::span<const char* const> kKinematicArrays{kStateArrays, 3};
+  static constexpr std::span<const char* const> kMaterialArrays{kStateArrays + 3, 2};
   /// Under an early STEP (docs/protocol.md §4.4): wait for every lagrange rank's early DATA,
   /// assemble the kinematics and run the method's early work while the body computes; adds
   /// to `t_comp` the part of it after the body's DATA came.
@@ -1115,7 +1122,7 @@ void Daemon::sendLagrange(double dt, double t, uint32_t flags, const std::vector
 }
 
 void Daemon::guardLagrange(Rank& k, const Message& m, size_t part_index,
-                           std::initializer_list<const char*> names) {
+                           std::span<const char* const> names) {
   const auto& part = body_.ranks[part_index];
   const uint64_t n = part.node.size(), e = part.elem.size();
   // non-finite data names the node or element, its last position, the step and time
@@ -1141,30 +1148,19 @@ void Daemon::guardLagrange(Rank& k, const Message& m, size_t part_index,
   }
 }
 
-namespace {
-/// A rank holding the whole body in its order (one rank: its nodes and elements are the body's,
-/// ids assigned in order): copied as whole arrays.
-bool identityMap(const std::vector<int64_t>& map, size_t count) {
-  if (map.size() != count) return false;
-  int64_t off = 0;
-  for (size_t i = 0; i < count; ++i) off |= map[i] ^ static_cast<int64_t>(i);
-  return off == 0;
-}
-}  // namespace
-
 void Daemon::assembleKinematics(bool early) {
   for (size_t r = 0; r < lagrange_.size(); ++r) {
     Rank& k = rank(lagrange_[r]);
     const Message& m = early ? *k.early_data : *k.data;
     const auto& part = body_.ranks[r];
     const uint64_t n = part.node.size();
-    if (early) guardLagrange(k, m, r, {"node_position", "node_velocity", "node_acceleration"});
+    if (early) guardLagrange(k, m, r, kKinematicArrays);
     try {
       // (tested for finiteness: guardLagrange())
       const auto x = m.f64Checked("node_position", {n, 3});
       const auto v = m.f64Checked("node_velocity", {n, 3});
       const auto a = m.f64Checked("node_acceleration", {n, 3});
-      if (lagrange_.size() == 1 && identityMap(part.node, body_.nodes())) {
+      if (part.whole_nodes) {
         std::memcpy(body_.x.data(), x.data(), 3 * n * sizeof(double));
         std::memcpy(body_.v.data(), v.data(), 3 * n * sizeof(double));
         std::memcpy(body_.a.data(), a.data(), 3 * n * sizeof(double));
@@ -1237,12 +1233,8 @@ void Daemon::assembleLagrange(bool totals, bool early) {
   const double t0 = now();
   for (size_t r = 0; r < lagrange_.size(); ++r) {
     Rank& k = rank(lagrange_[r]);
-    if (early) {
-      guardLagrange(k, *k.data, r, {"element_stress", "element_density"});
-    } else {
-      guardLagrange(k, *k.data, r, {"node_position", "node_velocity", "node_acceleration",
-                                    "element_stress", "element_density"});
-    }
+    // every array the DATA carries, before anything is copied (the guard names last positions)
+    guardLagrange(k, *k.data, r, early ? kMaterialArrays : kStateArrays);
   }
   // the kinematics: from the DATA, or, when they came early, again only if a new surface
   // (a MESH between the two DATA) rebuilt the body since
@@ -1257,7 +1249,7 @@ void Daemon::assembleLagrange(bool totals, bool early) {
       const auto rho = m.f64Checked("element_density", {e});
       if (totals) {
         const auto mass = m.f64("node_mass", {n});
-        if (lagrange_.size() == 1 && identityMap(part.node, body_.nodes())) {
+        if (part.whole_nodes) {
           std::memcpy(body_.mass.data(), mass.data(), n * sizeof(double));
         } else {
           for (size_t i = 0; i < n; ++i) {
@@ -1270,7 +1262,7 @@ void Daemon::assembleLagrange(bool totals, bool early) {
           body_.reported_totals.assign(t.begin(), t.end());
         }
       }
-      const bool whole = identityMap(part.elem, body_.elems());
+      const bool whole = part.whole_elems;
       bool positive = true;  // (branch-free over the elements; the message from the loop below)
       for (size_t q = 0; q < e && whole; ++q) positive &= !(!(rho[q] > 0) && body_.alive[q]);
       if (whole && positive) {

@@ -190,7 +190,7 @@ public:
     pin_done_ = false;
     // the split deposit only (its first pass, the volumes, needs no stress); pin reads its
     // fractions. Nothing once the body has finished (the usual order is then as fast).
-    if (!(pin_ && cells_ && bg.pin_imposed && split_next_) || !body_busy()) return false;
+    if (!(earlyUseful(bg) && split_next_) || !body_busy()) return false;
     const double t0 = seconds();
     {
       const Workers::Serial serial(workers_);  // the body's solver has the other core

@@ -150,6 +150,16 @@ void Body::build(const std::vector<const wire::Message*>& meshes) {
       alive.push_back(al[e] ? 1 : 0);
     }
   }
+  auto identity = [](const std::vector<int64_t>& map, size_t count) {
+    if (map.size() != count) return false;
+    int64_t off = 0;
+    for (size_t i = 0; i < count; ++i) off |= map[i] ^ static_cast<int64_t>(i);
+    return off == 0;
+  };
+  for (RankPart& part : ranks) {
+    part.whole_nodes = nranks == 1 && identity(part.node, nodes());
+    part.whole_elems = identity(part.elem, elems());
+  }
   // surface: union of the ranks' faces, minus those reported twice (inter-rank faces)
   std::map<std::array<int64_t, 4>, std::pair<int, std::array<int64_t, 4>>> count;
   faces_version = 0;

@@ -99,6 +99,9 @@ struct Body {
     std::vector<uint8_t> owned;  ///< local node owned by this rank
     std::vector<int64_t> elem;   ///< local element -> body element
     bool has_mesh = false;
+    /// this rank holds every body node (element) in the body's order (one rank, ids assigned
+    /// in order): its arrays are copied whole (set by build())
+    bool whole_nodes = false, whole_elems = false;
   };
   std::vector<RankPart> ranks;
   std::vector<int64_t> node_gid, elem_gid;

@@ -11,6 +11,8 @@ early pin, made for the body before the MESH, is made again)."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -79,8 +81,6 @@ def test_a_method_without_use_for_them_does_not_ask(tmp_path):
     # the solver dummies' scene (mIFEM without pin): the C body offers its kinematics early, the
     # coupler does not ask for them (a message per step for nothing) unless told to
     # (CELERIS_EARLY=always, couple.py --ask-early), and then they come
-    import subprocess
-    import sys
     steps = {}
     for ask in (False, True):
         out = tmp_path / ("ask" if ask else "plain")
