@@ -518,6 +518,25 @@ private:
 
   // --- steps -----------------------------------------------------------------------------------
   void sendEuler(double dt, double t, uint32_t flags, bool with_force, const Box3& reply);
+  /// Compose the background's next STEP ahead, its force, mass change and pin arrays handed to
+  /// the method as its outputs (Background::useOutputs()), so that sendEuler() sends it without
+  /// gathering them: when the window lies inside one euler rank's block (its arrays are then
+  /// the window's). Does nothing when one is composed already for this window, or otherwise.
+  void prepareEuler();
+  struct PreparedStep {
+    std::optional<Message> m;
+    size_t rank = 0;           ///< index in euler_
+    long window_version = -1;  ///< bg_.window_version it was composed for
+    long generation = -1;      ///< bg_.out_generation its arrays got
+    double* fraction = nullptr;  ///< (window cells), filled by sendEuler()
+  };
+  PreparedStep prepared_;
+  /// CELERIS_STEP_AHEAD=off: every STEP gathered (comparisons; the same bits either way)
+  bool step_ahead_ = [] {
+    const char* e = std::getenv("CELERIS_STEP_AHEAD");
+    return !(e && std::strcmp(e, "off") == 0);
+  }();
+  long prepared_sent_ = 0, prepared_dropped_ = 0;  ///< STEPs sent without a gather; dropped
   void collect(const std::string& participant, const std::string& what);
   /// Send a STEP to `k`. A send over the direct channel wakes the participant inside the write;
   /// the time this thread then spends off the CPU (the participant running on its core) is
@@ -654,6 +673,7 @@ void Daemon::registration() {
   bool imposed = coupling_.interface_velocity == "pin" && !euler_.empty();
   for (const std::string& r : euler_) imposed = imposed && rank(r).pin_imposed;
   bg_.pin_imposed = imposed;
+  bg_.pin          = coupling_.interface_velocity == "pin";
   if (coupling_.interface_velocity == "pin") {
     log::info("interface velocity: pin, %s", imposed ? "imposed by every euler rank (pin=impose): "
                                                        "no force or mass change at nodes of weight 1"
@@ -807,10 +827,10 @@ Box3 Daemon::forceBoxes(Box3& nodes) const {
     return b;
   };
   const double* fr = bg_.fraction.data();
-  const double* f  = bg_.node_force.data();
-  const double* dm = bg_.node_dmass.data();
+  const double* f  = bg_.forceOut();
+  const double* dm = bg_.dmassOut();
   // interface_velocity: pin — a pinned node (weight > 0) is shipped even where its force is 0
-  const double* pw = bg_.node_pin_weight.empty() ? nullptr : bg_.node_pin_weight.data();
+  const double* pw = bg_.pin ? bg_.pinWeightOut() : nullptr;
   nodes = box(bg_.window.nodes(), [&](long q) {
     return nonzeroBits(f[3 * q]) || nonzeroBits(f[3 * q + 1]) || nonzeroBits(f[3 * q + 2]) ||
            nonzeroBits(dm[q]) || (pw && nonzeroBits(pw[q]));
@@ -818,12 +838,62 @@ Box3 Daemon::forceBoxes(Box3& nodes) const {
   return box(bg_.window, [&](long q) { return nonzeroBits(fr[q]); });
 }
 
+void Daemon::prepareEuler() {
+  if (!step_ahead_) return;
+  if (prepared_.m && prepared_.generation == bg_.out_generation) return;  // composed already
+  if (prepared_.m) {
+    prepared_.m.reset();  // for outputs the method no longer writes (abandoned: never sent)
+    ++prepared_dropped_;
+  }
+  const Box3 cells = bg_.window, nodes = cells.nodes();
+  if (cells.empty()) return;
+  size_t r = euler_.size();
+  for (size_t i = 0; i < euler_.size(); ++i) {
+    if (cells.intersect(bg_.blocks[i]) == cells) r = i;
+  }
+  if (r == euler_.size()) return;  // the window spans blocks: sendEuler() gathers
+  const double t0 = now();
+  Rank& k   = rank(euler_[r]);
+  Message m = link_->compose(k.id, Type::Step);
+  const uint64_t nc = static_cast<uint64_t>(cells.count()), nn = static_cast<uint64_t>(nodes.count());
+  m.add("cells_lo", DType::I64, {3}, cells.lo.data());
+  m.add("cells_hi", DType::I64, {3}, cells.hi.data());
+  m.add("nodes_lo", DType::I64, {3}, nodes.lo.data());
+  m.add("nodes_hi", DType::I64, {3}, nodes.hi.data());
+  // the same arrays in the same order as sendEuler()'s gathered STEP, over the whole window
+  double* f  = m.addF64("node_force", {nn, 3});
+  double* dm = m.addF64("node_mass_increment", {nn});
+  double* fr = m.addF64("cell_artificial_fraction", {nc});
+  double* pw = bg_.pin ? m.addF64("node_pin_weight", {nn}) : nullptr;
+  double* pv = bg_.pin ? m.addF64("node_pin_velocity", {nn, 3}) : nullptr;
+  bg_.useOutputs(f, dm, pw, pv);
+  prepared_.m              = std::move(m);
+  prepared_.rank           = r;
+  prepared_.window_version = bg_.window_version;
+  prepared_.generation     = bg_.out_generation;
+  prepared_.fraction       = fr;
+  wall_pack_ += now() - t0;
+}
+
 void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, const Box3& reply) {
   const double t0 = now();
   double off_cpu = 0;  // s off the CPU inside the sends (counted as waiting)
   const Box3 wcells = bg_.window, wnodes = bg_.window.nodes();
+  // the STEP composed ahead, its arrays the method's outputs since (prepareEuler()): sent as it
+  // is, the window's every node and cell (the other ranks' blocks miss the window: theirs are
+  // empty); otherwise the boxes of the non-zero values, gathered from wherever the outputs are
+  const bool prepared = with_force && prepared_.m && prepared_.generation == bg_.out_generation &&
+                        prepared_.window_version == bg_.window_version;
+  if (with_force && prepared_.m && !prepared) {
+    prepared_.m.reset();
+    ++prepared_dropped_;
+  }
   Box3 fcells, fnodes;
-  if (with_force) fcells = forceBoxes(fnodes);
+  if (prepared) {
+    fcells = wcells, fnodes = wnodes;
+  } else if (with_force) {
+    fcells = forceBoxes(fnodes);
+  }
   // the rank with the most to read first (its acceptance and reading start sooner; a rank
   // without the body answers an empty STEP quickly anyway); ties in rank order
   std::vector<size_t>& order = send_order_;
@@ -839,44 +909,56 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
   }
   for (const size_t r : order) {
     Rank& k = rank(euler_[r]);
-    Message m = link_->compose(k.id, Type::Step);
+    const Box3 block = bg_.blocks[r];
+    const bool ahead = prepared && r == prepared_.rank;
+    Message m = ahead ? std::move(*prepared_.m) : link_->compose(k.id, Type::Step);
     m.step  = step_;
     m.time  = t;
     m.dt    = dt;
     m.flags = flags;
-    const Box3 block = bg_.blocks[r];
-    const Box3 cells = with_force ? fcells.intersect(block) : Box3{};
-    const Box3 nodes = with_force ? fnodes.intersect(block.nodes()) : Box3{};
-    m.add("cells_lo", DType::I64, {3}, cells.lo.data());
-    m.add("cells_hi", DType::I64, {3}, cells.hi.data());
-    m.add("nodes_lo", DType::I64, {3}, nodes.lo.data());
-    m.add("nodes_hi", DType::I64, {3}, nodes.hi.data());
-    if (with_force) {
-      double* f  = m.addF64("node_force", {static_cast<uint64_t>(nodes.count()), 3});
-      double* dm = m.addF64("node_mass_increment", {static_cast<uint64_t>(nodes.count())});
-      double* fr = m.addF64("cell_artificial_fraction", {static_cast<uint64_t>(cells.count())});
-      // coupling.interface_velocity: pin
-      const bool pin = !bg_.node_pin_weight.empty();
-      double* pw = pin ? m.addF64("node_pin_weight", {static_cast<uint64_t>(nodes.count())})
-                       : nullptr;
-      double* pv = pin ? m.addF64("node_pin_velocity", {static_cast<uint64_t>(nodes.count()), 3})
-                       : nullptr;
-      // the rows over the method's threads (the copies are most of the packing)
-      auto gather = [&](int part, int parts) {
-        if (!nodes.empty()) {
-          gatherRows(wnodes, nodes, 3, bg_.node_force.data(), f, part, parts);
-          gatherRows(wnodes, nodes, 1, bg_.node_dmass.data(), dm, part, parts);
-          if (pin) {
-            gatherRows(wnodes, nodes, 1, bg_.node_pin_weight.data(), pw, part, parts);
-            gatherRows(wnodes, nodes, 3, bg_.node_pin_velocity.data(), pv, part, parts);
+    if (ahead) {
+      prepared_.m.reset();
+      std::memcpy(prepared_.fraction, bg_.fraction.data(), wcells.count() * sizeof(double));
+      bg_.dropOutputs();  // the receiver's now: the method writes the vectors again
+      ++prepared_sent_;
+    } else {
+      const Box3 cells = with_force ? fcells.intersect(block) : Box3{};
+      const Box3 nodes = with_force ? fnodes.intersect(block.nodes()) : Box3{};
+      m.add("cells_lo", DType::I64, {3}, cells.lo.data());
+      m.add("cells_hi", DType::I64, {3}, cells.hi.data());
+      m.add("nodes_lo", DType::I64, {3}, nodes.lo.data());
+      m.add("nodes_hi", DType::I64, {3}, nodes.hi.data());
+      if (with_force) {
+        double* f  = m.addF64("node_force", {static_cast<uint64_t>(nodes.count()), 3});
+        double* dm = m.addF64("node_mass_increment", {static_cast<uint64_t>(nodes.count())});
+        double* fr = m.addF64("cell_artificial_fraction", {static_cast<uint64_t>(cells.count())});
+        // coupling.interface_velocity: pin
+        const bool pin = bg_.pin;
+        double* pw = pin ? m.addF64("node_pin_weight", {static_cast<uint64_t>(nodes.count())})
+                         : nullptr;
+        double* pv = pin ? m.addF64("node_pin_velocity", {static_cast<uint64_t>(nodes.count()), 3})
+                         : nullptr;
+        // the rows over the method's threads (the copies are most of the packing)
+        const double* of  = bg_.forceOut();
+        const double* odm = bg_.dmassOut();
+        const double* opw = pin ? bg_.pinWeightOut() : nullptr;
+        const double* opv = pin ? bg_.pinVelocityOut() : nullptr;
+        auto gather = [&](int part, int parts) {
+          if (!nodes.empty()) {
+            gatherRows(wnodes, nodes, 3, of, f, part, parts);
+            gatherRows(wnodes, nodes, 1, odm, dm, part, parts);
+            if (pin) {
+              gatherRows(wnodes, nodes, 1, opw, pw, part, parts);
+              gatherRows(wnodes, nodes, 3, opv, pv, part, parts);
+            }
           }
+          if (!cells.empty()) gatherRows(wcells, cells, 1, bg_.fraction.data(), fr, part, parts);
+        };
+        if (nodes.count() + cells.count() > 4096) {
+          method_->parallel(gather);
+        } else {
+          gather(0, 1);
         }
-        if (!cells.empty()) gatherRows(wcells, cells, 1, bg_.fraction.data(), fr, part, parts);
-      };
-      if (nodes.count() + cells.count() > 4096) {
-        method_->parallel(gather);
-      } else {
-        gather(0, 1);
       }
     }
     const bool totals = flags & flag::kTotals;
@@ -1186,6 +1268,7 @@ void Daemon::assembleKinematics(bool early) {
 }
 
 void Daemon::earlyWork(double v_shift, double& t_comp) {
+  prepareEuler();  // (while the body runs its node pass) the early pin goes into the STEP
   auto arrived = [&](bool either) {
     for (const auto& id : lagrange_) {
       const Rank& k = rank(id);
@@ -1310,6 +1393,8 @@ void Daemon::mirrorSymmetryPlanes() {
   const Box3 wn = bg_.window.nodes();
   const long nx = wn.hi[0] - wn.lo[0], ny = wn.hi[1] - wn.lo[1];
   const long stride[3] = {1, nx, nx * ny};
+  double* force = bg_.forceOut();
+  double* dmass = bg_.dmassOut();
   // only the nodes on each symmetry plane the window reaches (a node on two planes gets both)
   for (int d = 0; d < 3; ++d) {
     for (int side = 0; side < 2; ++side) {
@@ -1320,8 +1405,8 @@ void Daemon::mirrorSymmetryPlanes() {
       for (long b = 0; b < wn.hi[d2] - wn.lo[d2]; ++b)
         for (long a = 0; a < wn.hi[d1] - wn.lo[d1]; ++a) {
           const long w = (plane - wn.lo[d]) * stride[d] + a * stride[d1] + b * stride[d2];
-          for (int c = 0; c < 3; ++c) bg_.node_force[3 * w + c] *= (c == d ? 0.0 : 2.0);
-          bg_.node_dmass[w] *= 2.0;
+          for (int c = 0; c < 3; ++c) force[3 * w + c] *= (c == d ? 0.0 : 2.0);
+          dmass[w] *= 2.0;
         }
     }
   }
@@ -1996,6 +2081,7 @@ void Daemon::coupledLoop() {
       wl = stepLagrange(f_now, t, f_now, t);
       tc = now();
       const Box3 next = windowAround();
+      prepareEuler();
       method_->backgroundForce(bg_, body_, dt, 0.0, st);
       mirrorSymmetryPlanes();
       t_comp += now() - tc;
@@ -2015,6 +2101,7 @@ void Daemon::coupledLoop() {
       // the body's velocity moved to the end of this background step, t^{n+1/2}: from
       // v^{n-1/2} by (dt_prev + dt) / 2 a^{n-1} (second order; t^n would lag by dt/2)
       double tp = tc;
+      prepareEuler();
       method_->backgroundForce(bg_, body_, dte_step, dte_step, st);
       method_->prepare();  // sendEuler()'s gathers follow
       lap(kPhBackground, tp);
@@ -2153,6 +2240,12 @@ void Daemon::coupledLoop() {
     early["pin_redone"] = static_cast<double>(m1.early_pin_redone - method0.early_pin_redone);
     early["surfaces_deferred"] = static_cast<double>(early_deferred_);
     ph["early"] = early;
+    // the background's STEPs composed ahead, the method writing into them (prepareEuler()):
+    // sent without a gather, and dropped (the method's outputs moved on before a send)
+    Json ahead = Json::object();
+    ahead["sent"]    = static_cast<double>(prepared_sent_);
+    ahead["dropped"] = static_cast<double>(prepared_dropped_);
+    ph["euler_step_ahead"] = ahead;
     phase_timing_ = ph;
   }
   // the run is complete: tell everyone, collect the BYEs

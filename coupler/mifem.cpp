@@ -121,6 +121,7 @@ public:
     if (pin_) {
       const double vs = v_shift;
       if (pin_done_ && pin_key_.version == body.version && pin_key_.window == bg.window_version &&
+          pin_key_.outputs == bg.out_generation &&
           std::memcmp(&pin_key_.v_shift, &vs, sizeof vs) == 0 &&
           bg.node_pin_weight.size() == static_cast<size_t>(w.nodes())) {
         ++phases_.early_pin_used;  // made by early() for this very state, window and level
@@ -144,7 +145,7 @@ public:
         workers_.run([&](int t) {
           size_t k0, k1;
           splitRange(static_cast<size_t>(w.nc[2]), t, nt, k0, k1);
-          needed[t] = pinNeededCells(w, bg.node_pin_weight.data(), need_.data(),
+          needed[t] = pinNeededCells(w, bg.pinWeightOut(), need_.data(),
                                      static_cast<long>(k0), static_cast<long>(k1), &covered[t]);
         });
         long needed_cells = 0, covered_cells = 0;
@@ -168,7 +169,7 @@ public:
       // with pin, a node's share of the direct forcing is scaled by its weight: the nodes the
       // background pins get it, the fluid nodes of partly covered cells are not pulled towards
       // the body by a fixed fraction per step (docs/coupling.md, "Interface velocity")
-      forceCells(bg, w, dt, v_shift, pin_ ? bg.node_pin_weight.data() : nullptr,
+      forceCells(bg, w, dt, v_shift, pin_ ? bg.pinWeightOut() : nullptr,
                  leave_out ? need_.data() : nullptr);
       return;
     }
@@ -199,7 +200,7 @@ public:
     }
     WindowView w = bg.view();
     runPin(bg, body, w, v_shift, &body_busy);
-    pin_key_  = PinKey{body.version, bg.window_version, v_shift};
+    pin_key_  = PinKey{body.version, bg.window_version, bg.out_generation, v_shift};
     pin_done_ = true;
     ++phases_.early_runs;
     phases_.wall[5] += seconds() - t0;
@@ -248,8 +249,8 @@ private:
                      pin_pending_.data() + ns * t};
       interfaceVelocityNodes(bg.geom, w, axis, static_cast<long>(i0), static_cast<long>(i1), ne,
                              body.hex8.data(), body.alive.data(), body.x.data(), body.v.data(),
-                             body.a.data(), v_shift, bg.node_pin_weight.data(),
-                             bg.node_pin_velocity.data(), bg.pin_scratch.data(),
+                             body.a.data(), v_shift, bg.pinWeightOut(),
+                             bg.pinVelocityOut(), bg.pin_scratch.data(),
                              planes_.data() + np * static_cast<size_t>(t), &cache, bounds_);
     };
     int first = 0;
@@ -264,7 +265,7 @@ private:
 
   static constexpr int kEarlyParts = 8;  ///< early(): the pin's parts (polls between them)
   struct PinKey {
-    long version = -1, window = -1;
+    long version = -1, window = -1, outputs = -1;  ///< outputs: Background::out_generation
     double v_shift = 0;
   };
   PinKey pin_key_;          ///< early(): the state, window and level its pin was made for

@@ -14,6 +14,7 @@ void Background::setWindow(const Box3& box) {
   if (box == window && !cell_stress.empty()) return;
   window = box;
   releaseWindowData();
+  dropOutputs();  // a STEP composed for the old window is not this one's
   const long nc = box.count(), nn = box.nodes().count();
   cell_stress.assign(6 * nc, 0.0);
   cell_density.assign(nc, 0.0);
@@ -25,7 +26,7 @@ void Background::setWindow(const Box3& box) {
   node_force.assign(3 * nn, 0.0);
   node_dmass.assign(nn, 0.0);
   deposit.assign(kDepLanes * nc, 0.0);
-  if (!node_pin_weight.empty()) {
+  if (pin || !node_pin_weight.empty()) {
     node_pin_weight.assign(nn, 0.0);
     node_pin_velocity.assign(3 * nn, 0.0);
     pin_scratch.assign(nn, 0.0);
@@ -48,8 +49,8 @@ WindowView Background::view() {
   w.fraction      = fraction.data();
   w.real_stress   = real_stress.data();
   w.real_state    = real_state.data();
-  w.node_force    = node_force.data();
-  w.node_dmass    = node_dmass.data();
+  w.node_force    = forceOut();
+  w.node_dmass    = dmassOut();
   w.deposit       = deposit.data();
   return w;
 }

@@ -70,6 +70,37 @@ struct Background {
   /// every euler rank imposes the interface velocity (HELLO pin=impose): v = target at weight 1,
   /// so the method leaves those nodes' force and mass change out (+0)
   bool pin_imposed = false;
+  /// coupling.interface_velocity: pin (setWindow() sizes the pin's vectors with the window's)
+  bool pin = false;
+  /// Where the method writes the background's next STEP arrays over the window's nodes (force,
+  /// mass change, pin weight and target): the STEP's own arrays when the daemon composed it
+  /// ahead (Daemon::prepareEuler(): the window inside one rank's block, so that the STEP is
+  /// sent without a copy), the vectors above otherwise. Every writer rewrites all of them, so
+  /// their values never carry over from one set to another; `out_generation` increases with
+  /// every change (a pin made into one set is not used from another).
+  double* forceOut() { return out_force_ ? out_force_ : node_force.data(); }
+  double* dmassOut() { return out_dmass_ ? out_dmass_ : node_dmass.data(); }
+  double* pinWeightOut() { return out_pin_weight_ ? out_pin_weight_ : node_pin_weight.data(); }
+  double* pinVelocityOut() {
+    return out_pin_velocity_ ? out_pin_velocity_ : node_pin_velocity.data();
+  }
+  const double* forceOut() const { return const_cast<Background*>(this)->forceOut(); }
+  const double* dmassOut() const { return const_cast<Background*>(this)->dmassOut(); }
+  const double* pinWeightOut() const { return const_cast<Background*>(this)->pinWeightOut(); }
+  /// The outputs to the given arrays (each over the window's nodes; pin's null without pin).
+  void useOutputs(double* force, double* dmass, double* pin_weight, double* pin_velocity) {
+    out_force_ = force, out_dmass_ = dmass;
+    out_pin_weight_ = pin_weight, out_pin_velocity_ = pin_velocity;
+    ++out_generation;
+  }
+  /// The outputs back to the vectors (the STEP they were in was sent, or dropped).
+  void dropOutputs() {
+    if (!out_force_) return;
+    out_force_ = out_dmass_ = out_pin_weight_ = out_pin_velocity_ = nullptr;
+    ++out_generation;
+  }
+  bool outputsInStep() const { return out_force_ != nullptr; }
+  long out_generation = 0;
   long window_version = 0;  ///< increases whenever the window box changes
   long data_version   = 0;  ///< increases with every DATA assembled into the window
   std::vector<uint8_t> real_state;
@@ -79,6 +110,11 @@ struct Background {
   std::vector<double> all_density, all_energy, all_velocity, all_stress, all_fraction;
   std::vector<double> reported_totals;  ///< the participant's own "totals" (11), if it sends them
 
+private:
+  double *out_force_ = nullptr, *out_dmass_ = nullptr;
+  double *out_pin_weight_ = nullptr, *out_pin_velocity_ = nullptr;
+
+public:
   Box3 gridBox() const { return {{0, 0, 0}, {grid.cells[0], grid.cells[1], grid.cells[2]}}; }
   /// Resize the window arrays for `box` (kept when the box is unchanged).
   void setWindow(const Box3& box);
