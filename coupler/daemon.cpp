@@ -867,6 +867,11 @@ void Daemon::prepareEuler() {
   double* pw = bg_.pin ? m.addF64("node_pin_weight", {nn}) : nullptr;
   double* pv = bg_.pin ? m.addF64("node_pin_velocity", {nn, 3}) : nullptr;
   bg_.useOutputs(f, dm, pw, pv);
+  // the force and mass change zeroed now (the body runs its node pass meanwhile), not by the
+  // method after the body's DATA came
+  std::memset(f, 0, 3 * nn * sizeof(double));
+  std::memset(dm, 0, nn * sizeof(double));
+  bg_.out_zeroed           = true;
   prepared_.m              = std::move(m);
   prepared_.rank           = r;
   prepared_.window_version = bg_.window_version;

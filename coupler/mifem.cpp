@@ -171,8 +171,10 @@ public:
       // the body by a fixed fraction per step (docs/coupling.md, "Interface velocity")
       forceCells(bg, w, dt, v_shift, pin_ ? bg.pinWeightOut() : nullptr,
                  leave_out ? need_.data() : nullptr);
+      bg.out_zeroed = false;  // written
       return;
     }
+    bg.out_zeroed = false;  // (couplingForce() zeroes them itself)
     const double* v = v_.data();
     if (v_shift != 0) {
       vs_.resize(v_.size());

@@ -949,8 +949,10 @@ void couplingForceCellsLayers(const GridGeom& g, WindowView& w, double dt, doubl
   // this call's node layers: [k_begin, k_end] for the first layers, else (k_begin, k_end]
   // (node layer k_begin belongs to the call below, which ran the cells under it)
   const long n0 = (k_begin == 0 ? 0 : k_begin + 1) * sz, n1 = (k_end + 1) * sz;
-  std::fill(w.node_force + 3 * n0, w.node_force + 3 * n1, 0.0);
-  std::fill(w.node_dmass + n0, w.node_dmass + n1, 0.0);
+  if (!w.force_zeroed) {
+    std::fill(w.node_force + 3 * n0, w.node_force + 3 * n1, 0.0);
+    std::fill(w.node_dmass + n0, w.node_dmass + n1, 0.0);
+  }
   const double inv_dt = 1.0 / dt;
   for (long k = k_begin; k < k_end; ++k) {
     // node layer k_begin is the call below's: kept for couplingForceCellsBottom()

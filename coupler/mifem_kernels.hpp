@@ -54,6 +54,8 @@ struct WindowView {
   // outputs of couplingForce()
   double* node_force = nullptr;  ///< (nodes, 3) N
   double* node_dmass = nullptr;  ///< (nodes) kg
+  /// node_force and node_dmass hold +0 already: couplingForceCellsLayers() leaves out its fill
+  bool force_zeroed = false;
 
   long cells() const { return nc[0] * nc[1] * nc[2]; }
   long nodes() const { return nn[0] * nn[1] * nn[2]; }

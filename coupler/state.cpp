@@ -51,6 +51,7 @@ WindowView Background::view() {
   w.real_state    = real_state.data();
   w.node_force    = forceOut();
   w.node_dmass    = dmassOut();
+  w.force_zeroed  = out_zeroed && outputsInStep();
   w.deposit       = deposit.data();
   return w;
 }

@@ -91,15 +91,21 @@ struct Background {
   void useOutputs(double* force, double* dmass, double* pin_weight, double* pin_velocity) {
     out_force_ = force, out_dmass_ = dmass;
     out_pin_weight_ = pin_weight, out_pin_velocity_ = pin_velocity;
+    out_zeroed = false;
     ++out_generation;
   }
   /// The outputs back to the vectors (the STEP they were in was sent, or dropped).
   void dropOutputs() {
     if (!out_force_) return;
     out_force_ = out_dmass_ = out_pin_weight_ = out_pin_velocity_ = nullptr;
+    out_zeroed = false;
     ++out_generation;
   }
   bool outputsInStep() const { return out_force_ != nullptr; }
+  /// the outputs' force and mass change are +0 (zeroed by the daemon while it waited for the
+  /// body; view() tells the force kernels, which then write without zeroing first), until the
+  /// method's next force writes them
+  bool out_zeroed = false;
   long out_generation = 0;
   long window_version = 0;  ///< increases whenever the window box changes
   long data_version   = 0;  ///< increases with every DATA assembled into the window
