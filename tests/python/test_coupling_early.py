@@ -17,10 +17,10 @@ from pathlib import Path
 
 import pytest
 
-import celeris
 from celeris.launch import executable
 
 from h5_files import assert_runs_bitwise_equal
+from seed_runs import ERODING, run_seed_with_and_without
 
 h5py = pytest.importorskip("h5py")
 
@@ -30,32 +30,15 @@ pytestmark = pytest.mark.skipif(
     reason="the coupled executables are not built")
 
 
-def run(tmp_path: Path, name: str, overrides: dict) -> tuple[Path, dict]:
-    scene = celeris.Scene.load(REPO / "configs" / "shock_tube_impedance.yaml").with_overrides(
-        {"scene.end_time": 1.0e-6, "output.every": 5e-7, **overrides})
-    out = tmp_path / name
-    r = celeris.run(scene, out)
-    assert r.exit_code == 0, r.summary.get("reason")
-    return out, json.loads((out / "log" / "coupler.summary.json").read_text())
-
-
-# the slab of the seed as a weak J2 solid that fails at 1 % plastic strain behind the shock
-ERODING = {"scene.end_time": 4.0e-6, "output.every": 1.0e-6, "lagrange.materials": {"slab": {
-    "model": "mie-gruneisen-j2", "density": 1000, "c0": 1414.2, "s": 0.0, "gamma0": 0.0, "b": 0.0,
-    "shear_modulus": 0.6e9, "yield_stress": 1.0e6, "failure_strain": 0.01}}}
-
-
 @pytest.mark.parametrize("overrides, ranks", [
     ({}, 1),
     ({"coupling.scheme": "css", "lagrange.ranks": 2}, 2),
     (ERODING, 1),
 ], ids=["css-offset-1-rank", "css-2-ranks", "eroding"])
 def test_early_kinematics_change_no_bit(tmp_path, monkeypatch, overrides, ranks):
-    on_dir, on = run(tmp_path, "early", overrides)
-    monkeypatch.setenv("CELERIS_EARLY", "off")
-    off_dir, off = run(tmp_path, "off", overrides)
-    e_on  = on["timing"]["coupler_phases_ms_per_step"]["early"]
-    e_off = off["timing"]["coupler_phases_ms_per_step"]["early"]
+    (on_dir, on), (off_dir, off) = run_seed_with_and_without(tmp_path, monkeypatch, overrides,
+                                                             "CELERIS_EARLY")
+    e_on, e_off = (s["timing"]["coupler_phases_ms_per_step"]["early"] for s in (on, off))
     print(f"{on['steps']} steps: early {e_on}")
     assert on["steps"] == off["steps"] > 50
     # every step but those with totals (the first, the output times') and the last asks early

@@ -9,37 +9,20 @@ across two ranks' blocks, where nothing is composed ahead."""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import pytest
 
-import celeris
 from celeris.launch import executable
 
 from h5_files import assert_runs_bitwise_equal
+from seed_runs import ERODING, run_seed_with_and_without
 
 h5py = pytest.importorskip("h5py")
 
-REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.skipif(
     not all(executable(n).exists() for n in ("coupler", "euler", "lagrange")),
     reason="the coupled executables are not built")
 
 
-def run(tmp_path: Path, name: str, overrides: dict) -> tuple[Path, dict]:
-    scene = celeris.Scene.load(REPO / "configs" / "shock_tube_impedance.yaml").with_overrides(
-        {"scene.end_time": 1.0e-6, "output.every": 5e-7, **overrides})
-    out = tmp_path / name
-    r = celeris.run(scene, out)
-    assert r.exit_code == 0, r.summary.get("reason")
-    return out, json.loads((out / "log" / "coupler.summary.json").read_text())
-
-
-# the slab of the seed as a weak J2 solid that fails at 1 % plastic strain behind the shock
-ERODING = {"scene.end_time": 3.0e-6, "output.every": 1.0e-6, "lagrange.materials": {"slab": {
-    "model": "mie-gruneisen-j2", "density": 1000, "c0": 1414.2, "s": 0.0, "gamma0": 0.0, "b": 0.0,
-    "shear_modulus": 0.6e9, "yield_stress": 1.0e6, "failure_strain": 0.01}}}
 # the slab across x = 0, where the grid's two ranks meet: the window spans both blocks
 ACROSS = {"lagrange.mesh": {"generator": "box", "lower": [-0.005, -0.0005, -0.0072],
                             "upper": [0.005, 0.0005, 0.0072], "cells": [100, 1, 10]}}
@@ -53,11 +36,9 @@ ACROSS = {"lagrange.mesh": {"generator": "box", "lower": [-0.005, -0.0005, -0.00
     (ACROSS, False),
 ], ids=["css-offset", "css", "relax", "eroding", "across-blocks"])
 def test_the_step_composed_ahead_changes_no_bit(tmp_path, monkeypatch, overrides, ahead):
-    on_dir, on = run(tmp_path, "ahead", overrides)
-    monkeypatch.setenv("CELERIS_STEP_AHEAD", "off")
-    off_dir, off = run(tmp_path, "gathered", overrides)
-    a_on  = on["timing"]["coupler_phases_ms_per_step"]["euler_step_ahead"]
-    a_off = off["timing"]["coupler_phases_ms_per_step"]["euler_step_ahead"]
+    (on_dir, on), (off_dir, off) = run_seed_with_and_without(tmp_path, monkeypatch, overrides,
+                                                             "CELERIS_STEP_AHEAD")
+    a_on, a_off = (s["timing"]["coupler_phases_ms_per_step"]["euler_step_ahead"] for s in (on, off))
     print(f"{on['steps']} steps: composed ahead {a_on}")
     assert on["steps"] == off["steps"] > 40
     assert a_off == {"sent": 0, "dropped": 0}
