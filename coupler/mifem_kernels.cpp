@@ -1839,12 +1839,24 @@ struct ElementMaps {
   [[gnu::noinline]] void form(const int64_t* he, const double* x, const double* v,
                               const double* a, double v_shift) noexcept {
     V4 X[8], VV[8];
+#if defined(__FMA__)
+    // each corner's x, v, a by one masked load (lane 3: 0, nothing read past the node), and
+    // v + v_shift a as the scalar code's contracted fma(v_shift, a, v) per lane
+    const __m256i m3 = _mm256_set_epi64x(0, -1, -1, -1);
+    const V4 vs      = {v_shift, v_shift, v_shift, v_shift};
+    for (int c = 0; c < 8; ++c) {
+      const int64_t b = he[c];
+      X[c]  = _mm256_maskload_pd(x + 3 * b, m3);
+      VV[c] = fma4(vs, _mm256_maskload_pd(a + 3 * b, m3), _mm256_maskload_pd(v + 3 * b, m3));
+    }
+#else
     for (int c = 0; c < 8; ++c) {
       const int64_t b = he[c];
       const double *xb = x + 3 * b, *vb = v + 3 * b, *ab = a + 3 * b;
       X[c]  = V4{xb[0], xb[1], xb[2], 0.0};
       VV[c] = V4{vb[0] + v_shift * ab[0], vb[1] + v_shift * ab[1], vb[2] + v_shift * ab[2], 0.0};
     }
+#endif
     XP.set(X);
     inv.set(XP);
     VP.set(VV, false);
@@ -2041,81 +2053,81 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       located(n, vc[0], vc[1], vc[2]);
     }
   };
+  // Node columns (i, j0..j0 + nb - 1, k), nb <= kCol, i fastest within a block of rows: per
+  // column the flags of its nodes from the cells around it (those of cell column i - 1 carried
+  // from the last column), then its hinted nodes by element, those of one element up to 4 at a
+  // time in vector lanes
+  constexpr int kCol = 16;
   for (long k = nlo[2]; k < nhi[2]; ++k) {
     const long gk  = w.lo[2] + k;
     const long ka  = k > 0 ? k - 1 : k, kb = k < w.nc[2] ? k : k - 1;  // the cell planes
     const double zn = g.lower[2] + gk * g.h[2];
-    for (long j0 = nlo[1]; j0 < nhi[1]; j0 += 4) {
-      const int nb = static_cast<int>(std::min(4L, nhi[1] - j0));
-      long rows[4];
-      double yr[4];
+    const bool plane_in = gk >= rlo[2] && gk <= rhi[2];
+    for (long j0 = nlo[1]; j0 < nhi[1]; j0 += kCol) {
+      const int nb = static_cast<int>(std::min<long>(kCol, nhi[1] - j0));
+      long rows[kCol];
+      double yr[kCol];
+      uint32_t row_mask = 0;  // the block's rows within reach
       for (int b = 0; b < nb; ++b) {
-        const long j = j0 + b, gj = w.lo[1] + j, row = ny * j + nz * k;
-        const long ja = j > 0 ? j - 1 : j, jb = j < w.nc[1] ? j : j - 1;  // the cell rows
-        const double* f0 = w.fraction + sy * ja + sz * ka;
-        const double* f1 = w.fraction + sy * jb + sz * ka;
-        const double* f2 = w.fraction + sy * ja + sz * kb;
-        const double* f3 = w.fraction + sy * jb + sz * kb;
-        rows[b] = row, yr[b] = g.lower[1] + gj * g.h[1];
-        auto cellOn = [&](long c) {  // cell c of the four rows, c in [0, nc[0])
-          return (f0[c] > 0) | (f1[c] > 0) | (f2[c] > 0) | (f3[c] > 0);
-        };
-        // the row's flags (scratch), branch-free (weight and target: in the search or step 3)
-        const bool row_in = gj >= rlo[1] && gj <= rhi[1] && gk >= rlo[2] && gk <= rhi[2];
-        long on_row = 0, i = nlo[0];
-        const long ie = std::min(nhi[0], w.nc[0]);
-        if (!row_in) {
-          for (; i < nhi[0]; ++i) scratch[row + i] = -1.0;
-        }
-        if (i == 0) {
-          const bool on = cellOn(0) & (0 >= ia) & (0 <= ib);
-          scratch[row] = on ? INFINITY : -1.0, on_row += on, i = 1;
-        }
-        for (; i < ie; ++i) {
-          const bool on = (cellOn(i - 1) | cellOn(i)) & (i >= ia) & (i <= ib);
-          scratch[row + i] = on ? INFINITY : -1.0;
-          on_row += on;
-        }
-        if (i < nhi[0]) {  // the last node, i = nc[0]
-          const bool on = cellOn(i - 1) & (i >= ia) & (i <= ib);
-          scratch[row + i] = on ? INFINITY : -1.0, on_row += on;
-        }
-        pending += on_row;
+        const long j = j0 + b, gj = w.lo[1] + j;
+        rows[b] = ny * j + nz * k, yr[b] = g.lower[1] + gj * g.h[1];
+        row_mask |= uint32_t(plane_in && gj >= rlo[1] && gj <= rhi[1]) << b;
       }
-      for (long i = nlo[0]; i < nhi[0]; ++i) {
-        long nd[4];
-        int32_t el[4];
-        double yl[4];
-        int nl = 0;  // the column's hinted nodes
-        for (int b = 0; b < nb; ++b) {
-          const long n = rows[b] + i;
-          if (!(scratch[n] > 0)) {  // not to locate: its final values (step 3's)
-            weight[n] = 0.0;
-            target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
-            if (hint) hint[n] = -1;
-            continue;
-          }
-          if (!hint) continue;
-          const int32_t e = hint[n];  // negative: past the mesh as unsigned
-          if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
-          if (!made) {
-            made = cache->formed;
-            std::fill(made, made + n_elem, 0);
-            maps = reinterpret_cast<ElementMaps*>(
-                (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
-                ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
-          }
-          if (!made[e]) {
-            maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
-            made[e] = 1;
-          }
-          nd[nl] = n, el[nl] = e, yl[nl] = yr[b], ++nl;
+      // the block's y by 4 for the lanes (a missing lane repeats the first) and the live lanes
+      V4 yv[kCol / 4];
+      V4i yl_live[kCol / 4];
+      for (int q = 0; q < nb; q += 4) {
+        const int r = std::min(4, nb - q);
+        yv[q / 4] = V4{yr[q], r > 1 ? yr[q + 1] : yr[q], r > 2 ? yr[q + 2] : yr[q],
+                       r > 3 ? yr[q + 3] : yr[q]};
+        yl_live[q / 4] = V4i{-1, r > 1 ? -1L : 0L, r > 2 ? -1L : 0L, r > 3 ? -1L : 0L};
+      }
+      // the cell rows of the block's nodes, [ca, cb] (node j: cell rows ja and jb, a missing
+      // one repeated); per cell column c their bits, whether cell c of plane ka or kb has a
+      // fraction (bit r: cell row ca + r)
+      const long ca = j0 > 0 ? j0 - 1 : j0;
+      const long jl = j0 + nb - 1, cb = jl < w.nc[1] ? jl : jl - 1;
+      const int ncr = static_cast<int>(cb - ca + 1);
+      const double* fa = w.fraction + sy * ca + sz * ka;
+      const double* fb = w.fraction + sy * ca + sz * kb;
+      auto cellBits = [&](long c) {
+        uint32_t m = 0;
+        if (c < 0 || c >= w.nc[0]) return m;
+        const double *pa = fa + c, *pb = fb + c;
+        const V4 zero = {0, 0, 0, 0};
+        int r = 0;
+        for (; r + 4 <= ncr; r += 4, pa += 4 * sy, pb += 4 * sy) {  // 4 cell rows at a time
+          const V4 A = {pa[0], pa[sy], pa[2 * sy], pa[3 * sy]};
+          const V4 B = {pb[0], pb[sy], pb[2 * sy], pb[3 * sy]};
+          m |= static_cast<uint32_t>(movmsk4((A > zero) | (B > zero))) << r;
         }
-        if (nl == 0) continue;
+        for (; r < ncr; ++r, pa += sy, pb += sy) {
+          m |= static_cast<uint32_t>((*pa > 0) | (*pb > 0)) << r;
+        }
+        return m;
+      };
+      uint32_t mp = cellBits(nlo[0] - 1);  // cell column i - 1
+      for (long i = nlo[0]; i < nhi[0]; ++i) {
+        const uint32_t mc = cellBits(i), m = mp | mc;
+        mp = mc;
+        // node b: cell rows b - 1 and b of the block (j0 > 0), or 0 and 0, then b - 1 and b
+        uint32_t on = (j0 > 0 ? (m | m >> 1) : (m | m << 1)) & row_mask;
+        if (!(i >= ia && i <= ib)) on = 0;
+        pending += __builtin_popcount(on);
+        for (uint32_t off = ~on & ((1u << nb) - 1); off; off &= off - 1) {
+          // not to locate: its final values (step 3's)
+          const long n = rows[__builtin_ctz(off)] + i;
+          scratch[n] = -1.0;
+          weight[n]  = 0.0;
+          target[3 * n] = target[3 * n + 1] = target[3 * n + 2] = 0.0;
+          if (hint) hint[n] = -1;
+        }
         const long gi = w.lo[0] + i;
         const double xg = g.lower[0] + gi * g.h[0];
-        // lanes: nodes ln of element m at y = Y (live lanes: the first nv)
-        auto inLanes = [&](const ElementMaps& m, V4 Y, V4i live, int nv, const long* ln) {
+        // lanes: nodes rw[q] + i of element m at y = Y (live lanes: the first nv); a node not
+        // inside gets scratch = inf (the search's)
+        auto inLanes = [&](const ElementMaps& m, V4 Y, V4i live, int nv, const long* rw,
+                           long i0) __attribute__((always_inline)) {
           V4i hit, newton;
           V4 vc[3];
           m.clampedLanes(V4{xg, xg, xg, xg}, Y, V4{zn, zn, zn, zn}, live, snap2, hit, newton, vc);
@@ -2128,7 +2140,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             const V4 p[4] = {lo, hi, __builtin_shuffle(lo, V4i{2, 3, 0, 1}),
                              __builtin_shuffle(hi, V4i{2, 3, 0, 1})};
             for (int q = 0; q < 4; ++q) {
-              const long n = ln[q];
+              const long n = rw[q] + i0;
               scratch[n] = 0, weight[n] = 1.0;
               std::memcpy(target + 3 * n, &p[q], 2 * sizeof(double));
               target[3 * n + 2] = vc[2][q];
@@ -2136,27 +2148,105 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             return;
           }
           for (int q = 0; q < nv; ++q) {
+            const long n = rw[q] + i0;
             if (hm >> q & 1) {
-              located(ln[q], vc[0][q], vc[1][q], vc[2][q]);
-            } else if (nm >> q & 1) {
-              tryHint(m, ln[q], V4{xg, Y[q], zn, 0.0});
+              located(n, vc[0][q], vc[1][q], vc[2][q]);
+              continue;
             }
+            scratch[n] = INFINITY;
+            if (nm >> q & 1) tryHint(m, n, V4{xg, Y[q], zn, 0.0});
           }
         };
-        if (nl == 4 && el[1] == el[0] && el[2] == el[0] && el[3] == el[0] && lanes) {
-          // the common case: the column's 4 nodes in one element
-          const ElementMaps& m = maps[el[0]];
-          if (m.inv.ok && m.inv.chord) {
-            inLanes(m, V4{yr[0], yr[1], yr[2], yr[3]}, V4i{-1, -1, -1, -1}, 4, nd);
-            continue;
+        // the common case: every node of the column to locate, all hinted to one alive element
+        // with the chord inverse: by 4 in lanes (Y, live of the block), a lone one by
+        // clampedPoint(), no lists
+        if (hint && lanes && nb > 1 && on == (1u << nb) - 1) {
+          const int32_t e = hint[rows[0] + i];  // negative: past the mesh as unsigned
+          bool same = static_cast<uint32_t>(e) < n_elem && !(alive && !alive[e]);
+          for (int b = 1; b < nb && same; ++b) same = hint[rows[b] + i] == e;
+          if (same) {
+            if (!made) {
+              made = cache->formed;
+              std::fill(made, made + n_elem, 0);
+              maps = reinterpret_cast<ElementMaps*>(
+                  (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+                  ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
+            }
+            if (!made[e]) {
+              maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+              made[e] = 1;
+            }
+            const ElementMaps& m = maps[e];
+            if (m.inv.ok && m.inv.chord) {
+              for (int q = 0; q < nb; q += 4) {
+                if (nb - q == 1) {
+                  const long n = rows[q] + i;
+                  scratch[n]   = INFINITY;
+                  tryHint(m, n, V4{xg, yr[q], zn, 0.0});
+                  continue;
+                }
+                inLanes(m, yv[q / 4], yl_live[q / 4], std::min(4, nb - q), rows + q, i);
+              }
+              continue;
+            }
           }
         }
+        long nd[kCol];
+        int32_t el[kCol];
+        double yl[kCol];
+        int nl = 0;         // the column's hinted nodes
+        int32_t e_ok = -1;  // the last hint found usable (none while negative)
+        bool one = true;    // the column's hinted nodes all in one element (the common case)
+        for (uint32_t bits = on; bits; bits &= bits - 1) {
+          const int b = __builtin_ctz(bits);
+          const long n = rows[b] + i;
+          scratch[n] = INFINITY;
+          if (!hint) continue;
+          const int32_t e = hint[n];  // negative: past the mesh as unsigned
+          if (e != e_ok || e_ok < 0) {
+            if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
+            if (!made) {
+              made = cache->formed;
+              std::fill(made, made + n_elem, 0);
+              maps = reinterpret_cast<ElementMaps*>(
+                  (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+                  ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
+            }
+            if (!made[e]) {
+              maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+              made[e] = 1;
+            }
+            one &= nl == 0;  // another element than the column's first
+            e_ok = e;
+          }
+          nd[nl] = n, el[nl] = e, yl[nl] = yr[b], ++nl;
+        }
+        if (nl == 0) continue;
+        // the nodes of one element (ln, at ly), by 4 in lanes, a lone node by clampedPoint()
+        auto ofElement = [&](const ElementMaps& m, const long* ln, const double* ly, int nv) {
+          if (nv == 1 || !lanes || !m.inv.ok || !m.inv.chord) {
+            for (int q = 0; q < nv; ++q) tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
+            return;
+          }
+          for (int q = 0; q < nv; q += 4) {
+            const int r = std::min(4, nv - q);
+            if (r == 1) {
+              tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
+              continue;
+            }
+            inLanes(m, V4{ly[q], ly[q + 1], r > 2 ? ly[q + 2] : ly[q], r > 3 ? ly[q + 3] : ly[q]},
+                    V4i{-1, -1, r > 2 ? -1L : 0L, r > 3 ? -1L : 0L}, r, ln + q, 0);
+          }
+        };
+        if (one) {
+          ofElement(maps[el[0]], nd, yl, nl);
+          continue;
+        }
         while (nl > 0) {
-          // the nodes hinted to el[0] (in lanes), the others kept for the next round
+          // the nodes hinted to el[0], the others kept for the next round
           const int32_t e = el[0];
-          const ElementMaps& m = maps[e];
-          long ln[4];
-          double ly[4];
+          long ln[kCol];
+          double ly[kCol];
           int nv = 0, nr = 0;
           for (int q = 0; q < nl; ++q) {
             if (el[q] == e) {
@@ -2166,12 +2256,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             }
           }
           nl = nr;
-          if (nv == 1 || !lanes || !m.inv.ok || !m.inv.chord) {
-            for (int q = 0; q < nv; ++q) tryHint(m, ln[q], V4{xg, ly[q], zn, 0.0});
-            continue;
-          }
-          inLanes(m, V4{ly[0], ly[1], nv > 2 ? ly[2] : ly[0], nv > 3 ? ly[3] : ly[0]},
-                  V4i{-1, -1, nv > 2 ? -1L : 0L, nv > 3 ? -1L : 0L}, nv, ln);
+          ofElement(maps[e], ln, ly, nv);
         }
       }
     }
