@@ -2313,6 +2313,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
     return anyLane3(first > r1 - wlo);
   };
   V4 elo = {0, 0, 0, 0}, ehi = {0, 0, 0, 0};  // the largest box extents around corner 0
+  bool extents = false;                         // elo, ehi made by the first pass
   const TrilinearPoly& VP = el.VP;
   for (int pass = 0; pass < 2 && pending > 0; ++pass) {
     const double grow = pass == 0 ? 0.0 : delta;
@@ -2338,6 +2339,15 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       m0 = q1[0] - q0[0] + 2, m01 = m0 * (q1[1] - q0[1] + 2);
       first_node = V4{double(w.lo[0] + q0[0]), double(w.lo[1] + q0[1]), double(w.lo[2] + q0[2]), 0.0};
       p_hi = V4{double(w.lo[0] + q1[0]), double(w.lo[1] + q1[1]), double(w.lo[2] + q1[2]), 0.0};
+      if (reach) {
+        // every element's node range lies in that of the body's bounds (the same operations on
+        // a box within them): none of this pass can hold a pending node if that range misses
+        // their box (the seed's nodes beyond its end faces in the first pass)
+        const V4 blo = {reach[0], reach[1], reach[2], 0.0}, bhi = {reach[3], reach[4], reach[5], 0.0};
+        const V4 b0 = max4(first_node, ceil4((blo - grow - glower) / gh - 1e-9));
+        const V4 b1 = min4(p_hi, floor4((bhi + grow - glower) / gh + 1e-9));
+        if (anyLane3(b1 < b0)) continue;
+      }
       const long n1 = q1[1] - q0[1] + 2, n2 = q1[2] - q0[2] + 2;
       std::fill(sum, sum + m0 * n1, 0);  // the zero first plane
       for (long k = 1; k < n2; ++k) {
@@ -2369,6 +2379,9 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         }
       }
     }
+    // the second pass visits each element's own box when the first did not run (no extents
+    // around corner 0): the same nodes in the same order
+    extents |= pass == 0;
     for (size_t e = 0; e < n_elem; ++e) {
       if (alive && !alive[e]) continue;
       const int64_t* he = hex8 + 8 * e;
@@ -2403,7 +2416,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       // second pass first those of a box around corner 0 that holds every element's (the
       // largest extents of the first pass, with a margin far above round-off), the element's
       // own box only once such a node is still to be located (most elements have none)
-      bool boxed = pass == 0;
+      bool boxed = pass == 0 || !extents;
       if (boxed) {
         if (!box()) continue;
       } else {

@@ -1670,7 +1670,7 @@ TEST(MifemKernels, PinHintsFollowAMovingDeformingBodyAsTheSearchDoes) {
   std::vector<uint8_t> alive(m.elems(), 1);
   Workers pool(3);
   const long wlo0[3] = {1, 1, 0}, whi0[3] = {19, 15, 12}, wlo1[3] = {2, 0, 0}, whi1[3] = {20, 14, 12};
-  std::vector<int32_t> hint1, hint3;  // serial, three parts
+  std::vector<int32_t> hint1, hint3, hint4;  // serial, three parts, three parts with the reach
   long hits_total = 0, inside_total = 0, n_exact = 0, n_outside = 0, n_differ = 0;
   double worst_exact = 0, worst_w = 0, worst_t = 0;
   long hits_at[50] = {}, inside_at[50] = {};
@@ -1711,10 +1711,10 @@ TEST(MifemKernels, PinHintsFollowAMovingDeformingBodyAsTheSearchDoes) {
     depositInto(g, w, m, alive.data(), v, a);
     const long nn = w.nodes();
     if (s == 0) {
-      hint1.assign(nn, -1), hint3.assign(nn, -1);
+      hint1.assign(nn, -1), hint3.assign(nn, -1), hint4.assign(nn, -1);
     } else if (s == 40) {  // the window moved by (+1, -1, 0) cells: the hints with it
       const long onn[3] = {whi0[0] - wlo0[0] + 1, whi0[1] - wlo0[1] + 1, whi0[2] - wlo0[2] + 1};
-      for (std::vector<int32_t>* h : {&hint1, &hint3}) {
+      for (std::vector<int32_t>* h : {&hint1, &hint3, &hint4}) {
         std::vector<int32_t> next(nn, 7);
         shiftPinHints(wlo0, onn, h->data(), w.lo, w.nn, next.data());
         h->swap(next);
@@ -1728,6 +1728,20 @@ TEST(MifemKernels, PinHintsFollowAMovingDeformingBodyAsTheSearchDoes) {
     ASSERT_TRUE(sameBits(w1, w3) && sameBits(t1, t3)) << "step " << s;
     ASSERT_EQ(hint1, hint3) << "step " << s;
     EXPECT_EQ(hits, hits3);
+    // with the body's bounds (`reach`: the nodes beyond them left out, a search pass none of
+    // whose elements can meet the nodes left skipped): the same bits and hints
+    double bounds[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
+    for (size_t i = 0; i < m.nodes(); ++i) {
+      for (int d = 0; d < 3; ++d) {
+        bounds[d] = std::min(bounds[d], m.x[3 * i + d]);
+        bounds[3 + d] = std::max(bounds[3 + d], m.x[3 * i + d]);
+      }
+    }
+    std::vector<double> w4, t4;
+    pinParts(pool, 3, (s + 1) % 3, g, w, m, alive.data(), v, a, vs, w4, t4, hint4.data(), true,
+             nullptr, nullptr, bounds);
+    ASSERT_TRUE(sameBits(w1, w4) && sameBits(t1, t4)) << "step " << s << " with the reach";
+    ASSERT_EQ(hint1, hint4) << "step " << s << " with the reach";
     long dw_n, dt_n;
     worst_w = std::max(worst_w, maxAbsDiff(w1, w0, &dw_n));
     worst_t = std::max(worst_t, maxAbsDiff(t1, t0, &dt_n));
