@@ -2101,8 +2101,11 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
           const V4 B = {pb[0], pb[sy], pb[2 * sy], pb[3 * sy]};
           m |= static_cast<uint32_t>(movmsk4((A > zero) | (B > zero))) << r;
         }
-        for (; r < ncr; ++r, pa += sy, pb += sy) {
-          m |= static_cast<uint32_t>((*pa > 0) | (*pb > 0)) << r;
+        if (r < ncr) {  // the last 1 to 3 rows (a missing lane repeats the first)
+          const int rem = ncr - r;
+          const long s1 = rem > 1 ? sy : 0, s2 = rem > 2 ? 2 * sy : 0;
+          const V4 A = {pa[0], pa[s1], pa[s2], pa[0]}, B = {pb[0], pb[s1], pb[s2], pb[0]};
+          m |= (static_cast<uint32_t>(movmsk4((A > zero) | (B > zero))) & ((1u << rem) - 1)) << r;
         }
         return m;
       };
@@ -2139,11 +2142,13 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
             const V4 hi = __builtin_shuffle(vc[0], vc[1], V4i{1, 5, 3, 7});  // x1 y1 x3 y3
             const V4 p[4] = {lo, hi, __builtin_shuffle(lo, V4i{2, 3, 0, 1}),
                              __builtin_shuffle(hi, V4i{2, 3, 0, 1})};
+            // the arrays by value (through the closure they would be reloaded at every store)
+            double *const sc = scratch, *const wt = weight, *const tg = target;
             for (int q = 0; q < 4; ++q) {
               const long n = rw[q] + i0;
-              scratch[n] = 0, weight[n] = 1.0;
-              std::memcpy(target + 3 * n, &p[q], 2 * sizeof(double));
-              target[3 * n + 2] = vc[2][q];
+              sc[n] = 0, wt[n] = 1.0;
+              std::memcpy(tg + 3 * n, &p[q], 2 * sizeof(double));
+              tg[3 * n + 2] = vc[2][q];
             }
             return;
           }
