@@ -2136,15 +2136,15 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
           m.clampedLanes(V4{xg, xg, xg, xg}, Y, V4{zn, zn, zn, zn}, live, snap2, hit, newton, vc);
           const int hm = movmsk4(hit), nm = movmsk4(newton);
           laned += nv, handed += __builtin_popcount(nm);
-          if (hm == 15) {  // all 4 inside: the targets by pairs (x, y) and z
-            pending -= 4, hits += 4;
+          if (hm == (1 << nv) - 1) {  // all live lanes inside: the targets by pairs (x, y) and z
+            pending -= nv, hits += nv;
             const V4 lo = __builtin_shuffle(vc[0], vc[1], V4i{0, 4, 2, 6});  // x0 y0 x2 y2
             const V4 hi = __builtin_shuffle(vc[0], vc[1], V4i{1, 5, 3, 7});  // x1 y1 x3 y3
             const V4 p[4] = {lo, hi, __builtin_shuffle(lo, V4i{2, 3, 0, 1}),
                              __builtin_shuffle(hi, V4i{2, 3, 0, 1})};
             // the arrays by value (through the closure they would be reloaded at every store)
             double *const sc = scratch, *const wt = weight, *const tg = target;
-            for (int q = 0; q < 4; ++q) {
+            for (int q = 0; q < nv; ++q) {
               const long n = rw[q] + i0;
               sc[n] = 0, wt[n] = 1.0;
               std::memcpy(tg + 3 * n, &p[q], 2 * sizeof(double));
