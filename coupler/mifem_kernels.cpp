@@ -2394,6 +2394,16 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
       // second pass, none in a plane with a node to locate)
       V4 lo = {0, 0, 0, 0}, hi = lo, r0 = lo, r1 = lo;
       auto box = [&]() {
+#if defined(__AVX__)
+        // each corner's x y z by one masked load (lane 3: 0), min / max per lane
+        const __m256i m3 = _mm256_set_epi64x(0, -1, -1, -1);
+        const V4 x0      = _mm256_maskload_pd(x + 3 * he[0], m3);
+        lo = x0, hi = x0;
+        for (int c = 1; c < 8; ++c) {
+          const V4 q = _mm256_maskload_pd(x + 3 * he[c], m3);
+          lo = q < lo ? q : lo, hi = q > hi ? q : hi;
+        }
+#else
         // x y in a pair of lanes, z alone (loads folded into min / max)
         const V2 xy0 = load2(x + 3 * he[0]);
         const double z0 = x[3 * he[0] + 2];
@@ -2406,8 +2416,9 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
           loz = p[2] < loz ? p[2] : loz, hiz = p[2] > hiz ? p[2] : hiz;
         }
         lo = V4{lo2[0], lo2[1], loz, 0.0}, hi = V4{hi2[0], hi2[1], hiz, 0.0};
+        const V4 x0 = {xy0[0], xy0[1], z0, 0.0};
+#endif
         if (pass == 0) {  // the extents around corner 0, for the second pass
-          const V4 x0 = {xy0[0], xy0[1], z0, 0.0};
           elo = max4(elo, x0 - lo), ehi = max4(ehi, hi - x0);
         }
         // the nodes in the (grown) box, clipped to this call's: the same integer ranges as
