@@ -2348,7 +2348,8 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
         // every element's node range lies in that of the body's bounds (the same operations on
         // a box within them): none of this pass can hold a pending node if that range misses
         // their box (the seed's nodes beyond its end faces in the first pass)
-        const V4 blo = {reach[0], reach[1], reach[2], 0.0}, bhi = {reach[3], reach[4], reach[5], 0.0};
+        const V4 blo = {reach[0], reach[1], reach[2], 0.0};
+        const V4 bhi = {reach[3], reach[4], reach[5], 0.0};
         const V4 b0 = max4(first_node, ceil4((blo - grow - glower) / gh - 1e-9));
         const V4 b1 = min4(p_hi, floor4((bhi + grow - glower) / gh + 1e-9));
         if (anyLane3(b1 < b0)) continue;

@@ -1,8 +1,8 @@
 // Pin's location (interfaceVelocityNodes) on the seed scene's geometry, in its steady state: the
 // background grid of configs/shock_tube_impedance.yaml (400 x 10 x 10 cells), the slab body as
 // celeris-lagrange's box mesh (100 x 1 x 10 hex8), moved and strained a little from call to
-// call (a translation at 35 m/s, a smooth compression wave along x and a small smooth transverse
-// warp of the z faces, so that the elements are not exact parallelepipeds), the window as the daemon's
+// call (a translation at 35 m/s, a smooth compression wave along x and a small smooth warp of
+// the z faces, so that the elements are not exact parallelepipeds), the window as the daemon's
 // windowAround() (the body's bounds + 7 cells, clipped to the grid), the fractions from the
 // real kernels (sampleBody(), one sample per element as the seed, then indicator()), the hints
 // kept across calls and carried by shiftPinHints() when the window moves, the nodes in 8 parts
@@ -162,8 +162,8 @@ int main(int argc, char** argv) {
     for (int d = 0; d < 3; ++d) {
       const long extra = 7;
       w.lo[d] = std::max(0L, static_cast<long>(std::floor((lo[d] - g.lower[d]) / g.h[d])) - extra);
-      w.hi[d] = std::min<long>(g.n[d],
-                               static_cast<long>(std::floor((hi[d] - g.lower[d]) / g.h[d])) + 1 + extra);
+      const long top = static_cast<long>(std::floor((hi[d] - g.lower[d]) / g.h[d])) + 1 + extra;
+      w.hi[d] = std::min<long>(g.n[d], top);
       w.nc[d] = w.hi[d] - w.lo[d], w.nn[d] = w.nc[d] + 1;
     }
     const size_t nn = static_cast<size_t>(w.nodes()), nc = static_cast<size_t>(w.cells());
