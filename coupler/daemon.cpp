@@ -522,7 +522,9 @@ private:
   /// the method as its outputs (Background::useOutputs()), so that sendEuler() sends it without
   /// gathering them: when the window lies inside one euler rank's block (its arrays are then
   /// the window's). Does nothing when one is composed already for this window, or otherwise.
-  void prepareEuler();
+  /// `beside`: called while a solver computes (earlyWork(), during the body's node pass): its
+  /// time is the work beside the body (early_overlap_s_), not the coupler's compute.
+  void prepareEuler(bool beside = false);
   struct PreparedStep {
     std::optional<Message> m;
     size_t rank = 0;           ///< index in euler_
@@ -838,7 +840,7 @@ Box3 Daemon::forceBoxes(Box3& nodes) const {
   return box(bg_.window, [&](long q) { return nonzeroBits(fr[q]); });
 }
 
-void Daemon::prepareEuler() {
+void Daemon::prepareEuler(bool beside) {
   if (!step_ahead_) return;
   if (prepared_.m && prepared_.generation == bg_.out_generation) return;  // composed already
   if (prepared_.m) {
@@ -877,7 +879,7 @@ void Daemon::prepareEuler() {
   prepared_.window_version = bg_.window_version;
   prepared_.generation     = bg_.out_generation;
   prepared_.fraction       = fr;
-  wall_pack_ += now() - t0;
+  (beside ? early_overlap_s_ : wall_pack_) += now() - t0;
 }
 
 void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, const Box3& reply) {
@@ -1273,7 +1275,7 @@ void Daemon::assembleKinematics(bool early) {
 }
 
 void Daemon::earlyWork(double v_shift, double& t_comp) {
-  prepareEuler();  // (while the body runs its node pass) the early pin goes into the STEP
+  prepareEuler(true);  // (while the body runs its node pass) the early pin goes into the STEP
   auto arrived = [&](bool either) {
     for (const auto& id : lagrange_) {
       const Rank& k = rank(id);
