@@ -533,6 +533,11 @@ private:
     double* fraction = nullptr;  ///< (window cells), filled by sendEuler()
   };
   PreparedStep prepared_;
+  /// CELERIS_TEST_BESIDE=off: every background DATA tested when it is assembled (comparisons)
+  bool test_beside_ = [] {
+    const char* e = std::getenv("CELERIS_TEST_BESIDE");
+    return !(e && std::strcmp(e, "off") == 0);
+  }();
   /// CELERIS_STEP_AHEAD=off: every STEP gathered (comparisons; the same bits either way)
   bool step_ahead_ = [] {
     const char* e = std::getenv("CELERIS_STEP_AHEAD");
@@ -545,7 +550,33 @@ private:
   /// counted as waiting, not as the coupler's compute (send_off_cpu_).
   /// Returns those seconds off the CPU.
   double sendStep(Rank& k, Message&& m);
-  void assembleEuler(bool totals);
+  /// The background's state from its ranks' DATA. With `defer` (not on totals steps) the
+  /// values' finiteness test waits for testEulerData(), which the loop calls while the body
+  /// runs its step; what reads them before (the traction) has its output tested instead
+  /// (tractionFinite()), a non-finite value read making it non-finite.
+  void assembleEuler(bool totals, bool defer = false);
+  /// ERROR and the end of the run for the first non-finite value of `name` in a background
+  /// DATA `m` over the boxes rc (cells) and rn (nodes), naming the cell or node, its position,
+  /// and the step and time of the DATA.
+  void rejectNonFinite(Rank& k, const Message& m, const Box3& rc, const Box3& rn,
+                       const char* name, long step, double time);
+  void testEulerMessage(Rank& k, const Message& m, const Box3& rc, const Box3& rn, long step,
+                        double time, bool serial = false);
+  /// The finiteness test of the background DATA assembleEuler(., true) left untested (none:
+  /// nothing to do). Before anything else reads them: the background's force and STEP.
+  void testEulerData();
+  /// The body's traction (and its power) from untested background data is finite; if not, the
+  /// data are tested now (which names the offending value and ends the run).
+  void tractionFinite(const std::vector<double>& force, double power);
+  struct UntestedData {
+    Rank* k;
+    const Message* m;
+    Box3 rc, rn;
+    long step;
+    double time;
+  };
+  std::vector<UntestedData> untested_;
+  double tested_beside_s_ = 0;  ///< testEulerData()'s seconds (beside the body's step)
   void sendLagrange(double dt, double t, uint32_t flags, const std::vector<double>* force);
   /// The body's state from its ranks' DATA; with `early`, its kinematics came first (early
   /// DATA, assembleKinematics(true) in earlyWork()) and the DATA carries the rest.
@@ -883,6 +914,7 @@ void Daemon::prepareEuler(bool beside) {
 }
 
 void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, const Box3& reply) {
+  testEulerData();  // (done beside the body in the loop; k.data is released below)
   const double t0 = now();
   double off_cpu = 0;  // s off the CPU inside the sends (counted as waiting)
   const Box3 wcells = bg_.window, wnodes = bg_.window.nodes();
@@ -990,8 +1022,81 @@ double Daemon::sendStep(Rank& k, Message&& m) {
   return std::max(0.0, (now() - w0) - (cpuNow() - c0));
 }
 
-void Daemon::assembleEuler(bool totals) {
+void Daemon::rejectNonFinite(Rank& k, const Message& m, const Box3& rc, const Box3& rn,
+                             const char* name, long step, double time) {
+  // guard: non-finite data names the cell or node, its position, the step and the time
+  const auto [item, comp] = firstNonFinite(m, name);
+  if (item < 0) return;
+  const bool node = name[0] == 'n';
+  const Box3& b   = node ? rn : rc;
+  const long nx = b.hi[0] - b.lo[0], ny = b.hi[1] - b.lo[1];
+  const long gi[3] = {b.lo[0] + item % nx, b.lo[1] + (item / nx) % ny, b.lo[2] + item / (nx * ny)};
+  double x[3];
+  for (int d = 0; d < 3; ++d) x[d] = bg_.geom.lower[d] + (gi[d] + (node ? 0.0 : 0.5)) * bg_.geom.h[d];
+  const wire::ArrayView* av = m.find(name);
+  const size_t comps = av->ndim > 1 ? av->shape[1] : 1;
+  const double val = static_cast<const double*>(av->data)[item * comps + comp];
+  reply(k.id, strf("rejected DATA: %s is not finite", name));
+  fail(strf("%s sent a non-finite %s[%d] = %g at %s (%ld, %ld, %ld) at (%.6g, %.6g, %.6g) m "
+            "at step %ld, t = %.6g s: the background's state is not finite",
+            who(k).c_str(), name, comp, val, node ? "node" : "cell", gi[0], gi[1], gi[2], x[0],
+            x[1], x[2], step, time));
+}
+
+void Daemon::testEulerMessage(Rank& k, const Message& m, const Box3& rc, const Box3& rn,
+                              long step, double time, bool serial) {
+  // (a diagonal rank sends no cell_stress: its cell_stress_diagonal is tested as expanded)
+  // The test in parts on the method's threads (the arrays, ~1 MB a step on the seed, come
+  // cold from the rank: two cores read them faster than one); the first bad value is then
+  // looked for serially (rejectNonFinite(), which fails the run).
+  static constexpr const char* kTested[] = {"cell_stress", "cell_density", "cell_energy",
+                                            "node_velocity"};
+  const wire::ArrayView* tested[4] = {};
+  for (int a = 0; a < 4; ++a) {
+    const wire::ArrayView* av = m.find(kTested[a]);
+    tested[a] = av && av->dtype == DType::F64 ? av : nullptr;
+  }
+  std::atomic<bool> any_bad{false};
+  auto test = [&](int part, int parts) {
+    const size_t p = static_cast<size_t>(part), np = static_cast<size_t>(parts);
+    bool ok = true;
+    for (const wire::ArrayView* av : tested) {
+      if (!av) continue;
+      const size_t n = av->count(), lo = n * p / np, hi = n * (p + 1) / np;
+      ok = ok && wire::allFinite(static_cast<const double*>(av->data) + lo, hi - lo);
+    }
+    if (!ok) any_bad.store(true, std::memory_order_relaxed);
+  };
+  if (serial) {
+    test(0, 1);
+  } else {
+    method_->parallel(test);
+  }
+  if (any_bad.load(std::memory_order_relaxed)) {
+    for (const char* name : kTested) rejectNonFinite(k, m, rc, rn, name, step, time);
+  }
+}
+
+void Daemon::tractionFinite(const std::vector<double>& force, double power) {
+  if (untested_.empty()) return;
+  if (!wire::allFinite(force.data(), force.size()) || !std::isfinite(power)) testEulerData();
+}
+
+void Daemon::testEulerData() {
+  if (untested_.empty()) return;
   const double t0 = now();
+  // on this thread alone: the body's solver has the other core
+  for (const UntestedData& u : untested_) {
+    testEulerMessage(*u.k, *u.m, u.rc, u.rn, u.step, u.time, true);
+  }
+  untested_.clear();
+  tested_beside_s_ += now() - t0;
+}
+
+void Daemon::assembleEuler(bool totals, bool defer) {
+  const double t0 = now();
+  testEulerData();  // (the last DATA's, if still untested: never the case in the loop)
+  defer = defer && !totals;  // (the totals' arrays are tested with them)
   const Box3 win = bg_.window, wn = win.nodes();
   const Box3 grid = bg_.gridBox(), gn = grid.nodes();
   if (totals) {
@@ -1038,49 +1143,13 @@ void Daemon::assembleEuler(bool totals) {
                                        diag ? "cell_stress" : "cell_stress_diagonal",
                                        diag ? "diagonal" : "full", stress_name));
       }
-      // guard: non-finite data names the cell or node, its position, the step and the time
-      auto reject = [&](const char* name) {
-        const auto [item, comp] = firstNonFinite(m, name);
-        if (item < 0) return;
-        const bool node = name[0] == 'n';
-        const Box3& b   = node ? rn : rc;
-        const long nx = b.hi[0] - b.lo[0], ny = b.hi[1] - b.lo[1];
-        const long gi[3] = {b.lo[0] + item % nx, b.lo[1] + (item / nx) % ny, b.lo[2] + item / (nx * ny)};
-        double x[3];
-        for (int d = 0; d < 3; ++d) x[d] = bg_.geom.lower[d] + (gi[d] + (node ? 0.0 : 0.5)) * bg_.geom.h[d];
-        const wire::ArrayView* av = m.find(name);
-        const size_t comps = av->ndim > 1 ? av->shape[1] : 1;
-        const double val = static_cast<const double*>(av->data)[item * comps + comp];
-        reply(k.id, strf("rejected DATA: %s is not finite", name));
-        fail(strf("%s sent a non-finite %s[%d] = %g at %s (%ld, %ld, %ld) at (%.6g, %.6g, %.6g) m "
-                  "%s: the background's state is not finite",
-                  who(k).c_str(), name, comp, val, node ? "node" : "cell", gi[0], gi[1], gi[2], x[0],
-                  x[1], x[2], when().c_str()));
-      };
-      // (a diagonal rank sends no cell_stress: its cell_stress_diagonal is tested as expanded)
-      // The test in parts on the method's threads (the arrays, ~1 MB a step on the seed, come
-      // cold from the rank: two cores read them faster than one); the first bad value is then
-      // looked for serially (reject(), which fails the run).
-      static constexpr const char* kTested[] = {"cell_stress", "cell_density", "cell_energy",
-                                                "node_velocity"};
-      const wire::ArrayView* tested[4] = {};
-      for (int a = 0; a < 4; ++a) {
-        const wire::ArrayView* av = m.find(kTested[a]);
-        tested[a] = av && av->dtype == DType::F64 ? av : nullptr;
-      }
-      std::atomic<bool> any_bad{false};
-      method_->parallel([&](int part, int parts) {
-        const size_t p = static_cast<size_t>(part), np = static_cast<size_t>(parts);
-        bool ok = true;
-        for (const wire::ArrayView* av : tested) {
-          if (!av) continue;
-          const size_t n = av->count(), lo = n * p / np, hi = n * (p + 1) / np;
-          ok = ok && wire::allFinite(static_cast<const double*>(av->data) + lo, hi - lo);
-        }
-        if (!ok) any_bad.store(true, std::memory_order_relaxed);
-      });
-      if (any_bad.load(std::memory_order_relaxed)) {
-        for (const char* name : kTested) reject(name);
+      auto reject = [&](const char* name) { rejectNonFinite(k, m, rc, rn, name, step_, time_); };
+      if (defer) {
+        // tested while the body runs its step (testEulerData(); what reads them before, the
+        // traction, has its output tested: a non-finite value read makes it non-finite)
+        untested_.push_back({&k, &m, rc, rn, step_, time_});
+      } else {
+        testEulerMessage(k, m, rc, rn, step_, time_);
       }
       // (tested for finiteness above: firstNonFinite; a diagonal stress below)
       const auto stress = m.f64Checked(stress_name, {nc, diag ? 3u : 6u});
@@ -1147,8 +1216,12 @@ void Daemon::assembleEuler(bool totals) {
   }
   if (in_place >= 0) {
     // held until the next DATA (the participant writes that one elsewhere in its segment)
+    const Message* was = &*rank(euler_[in_place]).data;
     bg_.window_data = std::move(*rank(euler_[in_place]).data);
     const Message& m = *bg_.window_data;
+    for (UntestedData& u : untested_) {
+      if (u.m == was) u.m = &m;
+    }
     const uint64_t nc = win.count(), nn = wn.count();
     // a diagonal stress was expanded into the window's own array above
     if (!rank(euler_[in_place]).diagonal_stress) {
@@ -2061,6 +2134,7 @@ void Daemon::coupledLoop() {
                      (last ? flag::kReplyArrays | fin | tot : 0u) |
                          (early ? flag::kEarlyKinematics : 0u),
                      &f_use);
+        testEulerData();  // the background's last DATA, while the body runs its step
         if (early) earlyWork(shift, t_comp);
         collect("lagrange", strf("step %ld", step_));
         w_l += walls(lagrange_);
@@ -2083,12 +2157,14 @@ void Daemon::coupledLoop() {
       // css: traction at t^n -> body n -> n+1 -> force from the new body -> background n -> n+1
       double tc = now();
       method_->bodyForce(bg_, body_, f_now, st);
+      tractionFinite(f_now, st.power_background);
       work_e = st.power_background * dt;
       t_comp += now() - tc;
       wl = stepLagrange(f_now, t, f_now, t);
       tc = now();
       const Box3 next = windowAround();
       prepareEuler();
+      testEulerData();  // (done beside the body already)
       method_->backgroundForce(bg_, body_, dt, 0.0, st);
       mirrorSymmetryPlanes();
       t_comp += now() - tc;
@@ -2097,7 +2173,7 @@ void Daemon::coupledLoop() {
       w_e += walls(euler_);
       tc = now();
       bg_.setWindow(next);
-      assembleEuler(totals);
+      assembleEuler(totals, test_beside_);
       t_comp += now() - tc;
     } else {
       // css-offset: force from the body at t^n -> background t^{n-1/2} -> t^{n+1/2} -> traction
@@ -2109,6 +2185,7 @@ void Daemon::coupledLoop() {
       // v^{n-1/2} by (dt_prev + dt) / 2 a^{n-1} (second order; t^n would lag by dt/2)
       double tp = tc;
       prepareEuler();
+      testEulerData();  // (done beside the body already)
       method_->backgroundForce(bg_, body_, dte_step, dte_step, st);
       method_->prepare();  // sendEuler()'s gathers follow
       lap(kPhBackground, tp);
@@ -2124,9 +2201,10 @@ void Daemon::coupledLoop() {
       tp = tc;
       method_->prepare();  // bodyForce() follows
       bg_.setWindow(next);
-      assembleEuler(totals && !final);
+      assembleEuler(totals && !final, test_beside_);
       lap(kPhAssembleEuler, tp);
       method_->bodyForce(bg_, body_, f_now, st);
+      tractionFinite(f_now, st.power_background);
       lap(kPhBody, tp);
       work_e = 0.5 * (power_prev + st.power_background) * dt;
       power_prev = st.power_background;
@@ -2253,6 +2331,8 @@ void Daemon::coupledLoop() {
     ahead["sent"]    = static_cast<double>(prepared_sent_);
     ahead["dropped"] = static_cast<double>(prepared_dropped_);
     ph["euler_step_ahead"] = ahead;
+    // the background DATA's finiteness test, done while the body ran its step (testEulerData())
+    ph["euler_data_tested_beside"] = per * tested_beside_s_;
     phase_timing_ = ph;
   }
   // the run is complete: tell everyone, collect the BYEs

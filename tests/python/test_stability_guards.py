@@ -117,10 +117,14 @@ def test_non_finite_body_data_stops_the_run_naming_node_position_step_time(tmp_p
     assert codes[1] != 0  # euler was told to stop
 
 
-def test_non_finite_background_data_stops_the_run_naming_cell_position_step_time(tmp_path):
-    # the daemon's finiteness test of a background DATA (in parts on its threads, then the
-    # first bad value looked for): a small Python background beside the real coupler and
-    # celeris-lagrange sends a NaN stress component of one cell inside the body's window
+@pytest.mark.parametrize("bad_cell", [95, 79], ids=["inside-the-body", "at-its-surface"])
+def test_non_finite_background_data_stops_the_run_naming_cell_position_step_time(tmp_path,
+                                                                                  bad_cell):
+    # the daemon's finiteness test of a background DATA (while the body runs its next step,
+    # then the first bad value looked for): a small Python background beside the real coupler
+    # and celeris-lagrange sends a NaN stress component of one cell inside the body's window:
+    # inside the body (no kernel reads it before the test) or at the body's face x = 8 mm (the
+    # traction reads it first: its non-finite output has the data tested at once)
     from celeris import _core  # type: ignore[attr-defined]
 
     scene = celeris.Scene.load(REPO / "configs" / "stability_slab.yaml").with_overrides(
@@ -142,7 +146,7 @@ def test_non_finite_background_data_stops_the_run_naming_cell_position_step_time
     for name, arr in (("cell_stress", stress), ("cell_density", density),
                       ("node_velocity", velocity), ("cell_energy", energy), ("node_mass", mass)):
         p.write_data(name, arr)
-    bad_cell, bad_step, error = 95, 4, ""  # cell 95 spans x = 9.5-9.6 mm: inside the body
+    bad_step, error = 4, ""  # cell 95 spans x = 9.5-9.6 mm (inside the body), 79 7.9-8.0
     try:
         p.initialize()
         while p.ongoing:
@@ -162,6 +166,6 @@ def test_non_finite_background_data_stops_the_run_naming_cell_position_step_time
     assert codes[0] == 1 and summary["status"] == "failed"
     assert "non-finite cell_stress[1]" in reason
     assert f"cell ({bad_cell}, 0, 0)" in reason
-    assert "(0.00955, 0, 0) m" in reason
+    assert f"({(bad_cell + 0.5) * 1e-4:.6g}, 0, 0) m" in reason
     assert "step " in reason and "t = " in reason
     assert codes[1] != 0  # lagrange was told to stop
