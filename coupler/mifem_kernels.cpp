@@ -2035,6 +2035,22 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
   int32_t* hint    = cache ? cache->elem : nullptr;
   uint8_t* made    = nullptr;  // cache->formed, zeroed at the first hint tried
   ElementMaps* maps = nullptr;
+  // the maps of hinted element e, formed at its first use in this call (and the formed flags
+  // and the maps' aligned base at the first of all)
+  auto mapsOf = [&](int32_t e) __attribute__((always_inline)) -> const ElementMaps& {
+    if (!made) {
+      made = cache->formed;
+      std::fill(made, made + n_elem, 0);
+      maps = reinterpret_cast<ElementMaps*>(
+          (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
+          ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
+    }
+    if (!made[e]) {
+      maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
+      made[e] = 1;
+    }
+    return maps[e];
+  };
   // the hinted nodes of a node column (i, j0..j0 + 3, k) by element, those of one element in
   // vector lanes (ElementMaps::clampedLanes(); a lone node and the chord's hand-overs to Newton
   // by clampedPoint()): per node the same bits either way
@@ -2172,18 +2188,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
           bool same = static_cast<uint32_t>(e) < n_elem && !(alive && !alive[e]);
           for (int b = 1; b < nb && same; ++b) same = hint[rows[b] + i] == e;
           if (same) {
-            if (!made) {
-              made = cache->formed;
-              std::fill(made, made + n_elem, 0);
-              maps = reinterpret_cast<ElementMaps*>(
-                  (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
-                  ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
-            }
-            if (!made[e]) {
-              maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
-              made[e] = 1;
-            }
-            const ElementMaps& m = maps[e];
+            const ElementMaps& m = mapsOf(e);
             if (m.inv.ok && m.inv.chord) {
               for (int q = 0; q < nb; q += 4) {
                 if (nb - q == 1) {
@@ -2212,17 +2217,7 @@ void interfaceVelocityNodes(const GridGeom& g, const WindowView& w, int axis, lo
           const int32_t e = hint[n];  // negative: past the mesh as unsigned
           if (e != e_ok || e_ok < 0) {
             if (static_cast<uint32_t>(e) >= n_elem || (alive && !alive[e])) continue;
-            if (!made) {
-              made = cache->formed;
-              std::fill(made, made + n_elem, 0);
-              maps = reinterpret_cast<ElementMaps*>(
-                  (reinterpret_cast<uintptr_t>(cache->maps) + alignof(ElementMaps) - 1) &
-                  ~static_cast<uintptr_t>(alignof(ElementMaps) - 1));
-            }
-            if (!made[e]) {
-              maps[e].form(hex8 + 8 * static_cast<size_t>(e), x, v, a, v_shift);
-              made[e] = 1;
-            }
+            mapsOf(e);
             one &= nl == 0;  // another element than the column's first
             e_ok = e;
           }
