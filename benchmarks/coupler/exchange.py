@@ -11,7 +11,8 @@ without shared memory.
 With `--bulk zmq,shm` (the default) each round runs once with the bulk arrays in ZeroMQ frames
 and once through the shared-memory segments (coupling.bulk, docs/protocol.md §7), alternately,
 and prints the load average with every run and the bytes the daemon's socket and segments
-carried per step.
+carried per step. The best round's time is also split into what moves the data (messages +
+waiting) and mIFEM's own work, which a preCICE step does not do.
 
     CELERIS_BUILD_DIR=build-x python benchmarks/coupler/exchange.py [--repeat N] [--bulk zmq,shm]
 """
@@ -99,12 +100,17 @@ def main() -> int:
                   f"{per['wait_s']:.3f} ms, exchange total {total:.3f} ms (dummies' own work "
                   f"{per['euler_s'] + per['lagrange_s']:.3f} ms){moved}", flush=True)
             if mode not in best or total < best[mode][0]:
-                best[mode] = (total, per["coupler_s"], per["wait_s"])
-    for mode, (total, comp, wait) in best.items():
+                best[mode] = (total, per["coupler_s"], per["wait_s"], per["coupler_messages_s"])
+    for mode, (total, comp, wait, msg) in best.items():
         print(f"best exchange time per step with {mode}: {total:.3f} ms = compute {comp:.3f} + "
               f"waiting {wait:.3f}; preCICE 3.4.1 serial-explicit at 20k vertices: 2.2 ms; ratio "
               f"{total / 2.2:.2f} (aim <= 0.5)")
-    total, comp, wait = min(best.values())
+        # the part of it that moves data (no mIFEM: a preCICE step computes no coupling
+        # method of this kind), for a like-for-like look; the ratio above is the one aimed at
+        print(f"  of it moving the data (messages {msg:.3f} + waiting {wait:.3f}): "
+              f"{msg + wait:.3f} ms, ratio {(msg + wait) / 2.2:.2f}; mIFEM's own work "
+              f"{comp - msg:.3f} ms")
+    total, comp, wait, _ = min(best.values())
     base = transport_baseline(doubles * 8 / 1e6, 4)
     if base:
         ms, gbs, rtt = base
