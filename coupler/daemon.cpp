@@ -81,6 +81,12 @@ struct Rank {
   std::optional<Message> early_data;
 };
 
+/// Is the environment variable `name` set to "off" (a switch for comparisons)?
+bool envOff(const char* name) {
+  const char* e = std::getenv(name);
+  return e && std::strcmp(e, "off") == 0;
+}
+
 std::string vecText(const std::array<long, 3>& v) { return strf("(%ld, %ld, %ld)", v[0], v[1], v[2]); }
 
 /// Rows of `comps` = 3 values (xx yy zz) expanded into rows of 6 with zero shear (xy yz zx), n
@@ -528,21 +534,14 @@ private:
   struct PreparedStep {
     std::optional<Message> m;
     size_t rank = 0;           ///< index in euler_
-    long window_version = -1;  ///< bg_.window_version it was composed for
     long generation = -1;      ///< bg_.out_generation its arrays got
     double* fraction = nullptr;  ///< (window cells), filled by sendEuler()
   };
   PreparedStep prepared_;
   /// CELERIS_TEST_BESIDE=off: every background DATA tested when it is assembled (comparisons)
-  bool test_beside_ = [] {
-    const char* e = std::getenv("CELERIS_TEST_BESIDE");
-    return !(e && std::strcmp(e, "off") == 0);
-  }();
+  bool test_beside_ = !envOff("CELERIS_TEST_BESIDE");
   /// CELERIS_STEP_AHEAD=off: every STEP gathered (comparisons; the same bits either way)
-  bool step_ahead_ = [] {
-    const char* e = std::getenv("CELERIS_STEP_AHEAD");
-    return !(e && std::strcmp(e, "off") == 0);
-  }();
+  bool step_ahead_ = !envOff("CELERIS_STEP_AHEAD");
   long prepared_sent_ = 0, prepared_dropped_ = 0;  ///< STEPs sent without a gather; dropped
   void collect(const std::string& participant, const std::string& what);
   /// Send a STEP to `k`. A send over the direct channel wakes the participant inside the write;
@@ -563,7 +562,8 @@ private:
   void testEulerMessage(Rank& k, const Message& m, const Box3& rc, const Box3& rn, long step,
                         double time, bool serial = false);
   /// The finiteness test of the background DATA assembleEuler(., true) left untested (none:
-  /// nothing to do). Before anything else reads them: the background's force and STEP.
+  /// nothing to do). Before anything else reads them: the background's force and STEP
+  /// (sendEuler() calls it first, before it releases the DATA the entries point to).
   void testEulerData();
   /// The body's traction (and its power) from untested background data is finite; if not, the
   /// data are tested now (which names the offending value and ends the run).
@@ -907,7 +907,6 @@ void Daemon::prepareEuler(bool beside) {
   bg_.out_zeroed           = true;
   prepared_.m              = std::move(m);
   prepared_.rank           = r;
-  prepared_.window_version = bg_.window_version;
   prepared_.generation     = bg_.out_generation;
   prepared_.fraction       = fr;
   (beside ? early_overlap_s_ : wall_pack_) += now() - t0;
@@ -921,8 +920,8 @@ void Daemon::sendEuler(double dt, double t, uint32_t flags, bool with_force, con
   // the STEP composed ahead, its arrays the method's outputs since (prepareEuler()): sent as it
   // is, the window's every node and cell (the other ranks' blocks miss the window: theirs are
   // empty); otherwise the boxes of the non-zero values, gathered from wherever the outputs are
-  const bool prepared = with_force && prepared_.m && prepared_.generation == bg_.out_generation &&
-                        prepared_.window_version == bg_.window_version;
+  // (a new window drops the outputs, Background::setWindow(): another generation)
+  const bool prepared = with_force && prepared_.m && prepared_.generation == bg_.out_generation;
   if (with_force && prepared_.m && !prepared) {
     prepared_.m.reset();
     ++prepared_dropped_;
@@ -1095,7 +1094,6 @@ void Daemon::testEulerData() {
 
 void Daemon::assembleEuler(bool totals, bool defer) {
   const double t0 = now();
-  testEulerData();  // (the last DATA's, if still untested: never the case in the loop)
   defer = defer && !totals;  // (the totals' arrays are tested with them)
   const Box3 win = bg_.window, wn = win.nodes();
   const Box3 grid = bg_.gridBox(), gn = grid.nodes();
